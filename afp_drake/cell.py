@@ -1,0 +1,346 @@
+"""The physical cell: LWA 4P arm, AFP head and a part, in one MultibodyPlant.
+
+`add_afp_cell(builder, config)` adds a discrete `MultibodyPlant` (1 ms, hydroelastic with
+fallback) and its `SceneGraph` to a `DiagramBuilder`:
+
+* the arm (`models/lwa4p.urdf`) welded at the world origin,
+* the AFP head (`models/afp_head.urdf`) on the arm's `flange` frame, with the compliant
+  hydroelastic roller registered from `RollerConfig` and the roller contact frame C,
+* a part (the user's STL, converted to OBJ) as a rigid hydroelastic mesh at pose X_WP,
+
+then finalizes the plant and filters self-collision within arm + head. It returns
+`CellHandles`: the plant, scene graph, model instances, named frames and the numbers
+downstream systems need (tool mass and COM for the F/T gravity compensation).
+
+Frames (monogram notation): W world, F flange, S F/T sensor measurement frame (the
+sensor's tool face), H head body, C roller contact frame (on the roller's surface line,
+x feed direction, y roller axle, z tool axis into the part), P part.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
+    CollisionFilterDeclaration,
+    Cylinder,
+    GeometrySet,
+    Mesh,
+    ProximityProperties,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    BodyIndex,
+    FixedOffsetFrame,
+    Frame,
+    Joint,
+    ModelInstanceIndex,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.framework import DiagramBuilder
+
+from afp_drake import MODELS_DIR
+from afp_drake.errors import AfpInputError
+from afp_drake.mesh_io import PartMesh, load_part_mesh, obj_for_drake
+
+ARM_URDF = MODELS_DIR / "lwa4p.urdf"
+HEAD_URDF = MODELS_DIR / "afp_head.urdf"
+
+#: Arm joint names, base to flange.
+ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 7))
+#: The weld whose reaction wrench is the F/T measurement (sensor body → head).
+FT_WELD_JOINT = "ft_sensor_weld"
+#: Roller centre beyond the sensor face along the tool axis (m), fixed by the head design.
+ROLLER_CENTRE_Z = 0.110
+
+CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
+CONTACT_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")
+
+
+@dataclass
+class RollerConfig:
+    """The compaction roller: a compliant hydroelastic cylinder, axle along C's y.
+
+    Defaults: Ø50 × 30 mm, a 50-60 Shore A elastomer (E ≈ 2 MPa). The resolution hint
+    sets the size of the roller's tetrahedral pressure mesh and drives the contact cost
+    (see benchmarks/contact_step.py).
+    """
+
+    radius: float = 0.025  # m
+    width: float = 0.030  # m
+    hydroelastic_modulus: float = 2.0e6  # Pa
+    hunt_crossley_dissipation: float = 5.0  # s/m
+    mu_static: float = 0.3
+    mu_dynamic: float = 0.3
+    resolution_hint: float = 0.010  # m
+
+
+@dataclass
+class PartConfig:
+    """The part laid on: an STL (binary or ASCII) placed at X_WP = (translation, rpy).
+
+    An empty `stl` means no part. `units` is "auto" (millimetres if the largest extent
+    exceeds 20), "m" or "mm".
+    """
+
+    stl: str = ""
+    units: str = "auto"
+    translation: list[float] = field(default_factory=lambda: [0.45, 0.0, 0.206])  # m
+    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad
+    mu_static: float = 0.3
+    mu_dynamic: float = 0.3
+    hunt_crossley_dissipation: float = 5.0  # s/m
+    name: str = "part"
+
+
+@dataclass
+class CellConfig:
+    """Plant settings and what the cell holds."""
+
+    time_step: float = 1e-3  # s
+    contact_model: str = "hydroelastic_with_fallback"
+    discrete_contact_approximation: str = "lagged"
+    with_head: bool = True
+    roller: RollerConfig = field(default_factory=RollerConfig)
+    part: PartConfig = field(default_factory=PartConfig)
+    #: Joint viscous damping (N·m·s/rad), 6 values; empty keeps the model's identified values.
+    joint_damping: list[float] = field(default_factory=list)
+
+
+@dataclass
+class CellHandles:
+    """What `add_afp_cell` built, for wiring and measuring."""
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    arm: ModelInstanceIndex
+    head: ModelInstanceIndex | None
+    part: ModelInstanceIndex | None
+    flange_frame: Frame
+    sensor_frame: Frame | None  # S: the F/T measurement frame (the weld's child frame)
+    contact_frame: Frame | None  # C: roller contact frame
+    ft_weld: Joint | None
+    tool_mass: float  # kg distal of the F/T weld (head + roller)
+    p_SToolcm: np.ndarray  # tool COM in S (m)
+    part_mesh: PartMesh | None
+    X_WP: RigidTransform
+    arm_joints: list[Joint]
+    config: CellConfig
+
+
+def _positive(name: str, value: float) -> None:
+    if not (np.isfinite(value) and value > 0.0):
+        raise AfpInputError(f"{name} = {value!r} must be a positive finite number")
+
+
+def validate_cell_config(config: CellConfig) -> None:
+    """Checks the cell settings; raises AfpInputError naming the field."""
+    _positive("cell.time_step", config.time_step)
+    if config.contact_model not in CONTACT_MODELS:
+        raise AfpInputError(
+            f"cell.contact_model = {config.contact_model!r}; use one of {', '.join(CONTACT_MODELS)}"
+        )
+    if config.discrete_contact_approximation not in CONTACT_APPROXIMATIONS:
+        raise AfpInputError(
+            f"cell.discrete_contact_approximation = {config.discrete_contact_approximation!r}; "
+            f"use one of {', '.join(CONTACT_APPROXIMATIONS)}"
+        )
+    r = config.roller
+    for name in ("radius", "width", "hydroelastic_modulus", "resolution_hint"):
+        _positive(f"cell.roller.{name}", getattr(r, name))
+    for name in ("hunt_crossley_dissipation", "mu_static", "mu_dynamic"):
+        value = getattr(r, name)
+        if not (np.isfinite(value) and value >= 0.0):
+            raise AfpInputError(f"cell.roller.{name} = {value!r} must be ≥ 0")
+    if r.mu_dynamic > r.mu_static:
+        raise AfpInputError(
+            f"cell.roller.mu_dynamic = {r.mu_dynamic} exceeds mu_static = {r.mu_static}"
+        )
+    p = config.part
+    if len(p.translation) != 3 or len(p.rpy) != 3:
+        raise AfpInputError(
+            f"cell.part.translation and cell.part.rpy need 3 values each "
+            f"(got {len(p.translation)} and {len(p.rpy)})"
+        )
+    if config.joint_damping and (
+        len(config.joint_damping) != 6 or any(d < 0 for d in config.joint_damping)
+    ):
+        raise AfpInputError(
+            f"cell.joint_damping = {config.joint_damping} must be empty or 6 values ≥ 0"
+        )
+
+
+def part_pose(part: PartConfig) -> RigidTransform:
+    """X_WP from the part's translation (m) and roll-pitch-yaw (rad)."""
+    return RigidTransform(RollPitchYaw(*part.rpy), np.asarray(part.translation, dtype=float))
+
+
+def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> CellHandles:
+    """Adds the plant and scene graph with arm, head and part; finalizes the plant."""
+    config = config or CellConfig()
+    validate_cell_config(config)
+    part_mesh = None
+    if config.part.stl:
+        # Load and check the part before building anything: bad input fails first.
+        part_mesh = load_part_mesh(config.part.stl, units=config.part.units)
+
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=config.time_step,
+            contact_model=config.contact_model,
+            discrete_contact_approximation=config.discrete_contact_approximation,
+        ),
+        builder,
+    )
+    parser = Parser(plant)
+    (arm,) = parser.AddModels(str(ARM_URDF))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm))
+    arm_joints = [plant.GetJointByName(name, arm) for name in ARM_JOINTS]
+    if config.joint_damping:
+        for joint, damping in zip(arm_joints, config.joint_damping, strict=True):
+            joint.set_default_damping(float(damping))
+    flange = plant.GetFrameByName("flange", arm)
+
+    head = sensor_frame = contact_frame = ft_weld = None
+    tool_mass, p_SToolcm = 0.0, np.zeros(3)
+    if config.with_head:
+        head, contact_frame = add_afp_head(plant, flange, config.roller)
+        ft_weld = plant.GetJointByName(FT_WELD_JOINT, head)
+        sensor_frame = ft_weld.frame_on_child()
+
+    X_WP = part_pose(config.part)
+    part = None
+    if part_mesh is not None:
+        part = add_rigid_part(plant, part_mesh, X_WP, config.part)
+
+    plant.Finalize()
+    _filter_self_collisions(plant, scene_graph, [m for m in (arm, head) if m is not None])
+    if head is not None:
+        tool_mass, p_SToolcm = _distal_mass_properties(plant, ft_weld)
+    return CellHandles(
+        plant=plant,
+        scene_graph=scene_graph,
+        arm=arm,
+        head=head,
+        part=part,
+        flange_frame=flange,
+        sensor_frame=sensor_frame,
+        contact_frame=contact_frame,
+        ft_weld=ft_weld,
+        tool_mass=tool_mass,
+        p_SToolcm=p_SToolcm,
+        part_mesh=part_mesh,
+        X_WP=X_WP,
+        arm_joints=arm_joints,
+        config=config,
+    )
+
+
+def add_afp_head(
+    plant: MultibodyPlant, parent_frame: Frame, roller: RollerConfig
+) -> tuple[ModelInstanceIndex, Frame]:
+    """Adds the head model welded to `parent_frame` (the flange), registers the roller's
+    compliant hydroelastic cylinder and adds the contact frame C. Returns (head, C)."""
+    (head,) = Parser(plant).AddModels(str(HEAD_URDF))
+    plant.WeldFrames(parent_frame, plant.GetFrameByName("afp_adapter", head))
+    roller_body = plant.GetBodyByName("roller", head)
+    # Axle along y: rotate the cylinder's z axis onto y.
+    X_RG = RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0), np.zeros(3))
+    shape = Cylinder(roller.radius, roller.width)
+    props = ProximityProperties()
+    AddCompliantHydroelasticProperties(
+        resolution_hint=roller.resolution_hint,
+        hydroelastic_modulus=roller.hydroelastic_modulus,
+        properties=props,
+    )
+    AddContactMaterial(
+        dissipation=roller.hunt_crossley_dissipation,
+        friction=CoulombFriction(roller.mu_static, roller.mu_dynamic),
+        properties=props,
+    )
+    plant.RegisterCollisionGeometry(roller_body, X_RG, shape, "roller_collision", props)
+    plant.RegisterVisualGeometry(
+        roller_body, X_RG, shape, "roller_visual", np.array([0.15, 0.15, 0.15, 1.0])
+    )
+    head_body = plant.GetBodyByName("afp_head", head)
+    contact_frame = plant.AddFrame(
+        FixedOffsetFrame(
+            "roller_contact",
+            head_body.body_frame(),
+            RigidTransform([0.0, 0.0, ROLLER_CENTRE_Z + roller.radius]),
+        )
+    )
+    return head, contact_frame
+
+
+def add_rigid_part(
+    plant: MultibodyPlant, part_mesh: PartMesh, X_WP: RigidTransform, part: PartConfig
+) -> ModelInstanceIndex:
+    """Adds the part as a rigid hydroelastic mesh on a body welded to the world at X_WP."""
+    obj = obj_for_drake(part_mesh)
+    instance = plant.AddModelInstance(part.name)
+    # Welded to the world, so its inertia never enters the dynamics; it must be valid.
+    body = plant.AddRigidBody(
+        f"{part.name}_body", instance, SpatialInertia(1.0, np.zeros(3), UnitInertia(1, 1, 1))
+    )
+    plant.WeldFrames(plant.world_frame(), body.body_frame(), X_WP)
+    props = ProximityProperties()
+    AddRigidHydroelasticProperties(properties=props)
+    AddContactMaterial(
+        dissipation=part.hunt_crossley_dissipation,
+        friction=CoulombFriction(part.mu_static, part.mu_dynamic),
+        properties=props,
+    )
+    shape = Mesh(str(obj))
+    plant.RegisterCollisionGeometry(body, RigidTransform(), shape, f"{part.name}_collision", props)
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(), shape, f"{part.name}_visual", np.array([0.86, 0.84, 0.78, 1.0])
+    )
+    return instance
+
+
+def _filter_self_collisions(
+    plant: MultibodyPlant, scene_graph: SceneGraph, instances: list[ModelInstanceIndex]
+) -> None:
+    """Arm and head never collide with themselves (adjacent balls overlap by design);
+    they still collide with the part."""
+    bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
+    geometries: GeometrySet = plant.CollectRegisteredGeometries(bodies)
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
+
+
+def _distal_mass_properties(plant: MultibodyPlant, weld: Joint) -> tuple[float, np.ndarray]:
+    """Mass and COM (in the weld's child frame S) of the bodies the F/T weld carries:
+    the subtree rooted at the weld's child body."""
+    context = plant.CreateDefaultContext()
+    S = weld.frame_on_child()
+    children: dict[BodyIndex, list[BodyIndex]] = {}
+    for i in plant.GetJointIndices():
+        j = plant.get_joint(i)
+        children.setdefault(j.parent_body().index(), []).append(j.child_body().index())
+    distal, stack = [], [weld.child_body().index()]
+    while stack:
+        b = stack.pop()
+        distal.append(plant.get_body(b))
+        stack.extend(children.get(b, []))
+    mass = sum(b.default_mass() for b in distal)
+    p = np.zeros(3)
+    for b in distal:
+        X_SB = plant.CalcRelativeTransform(context, S, b.body_frame())
+        p += b.default_mass() * (X_SB @ b.default_com())
+    return float(mass), p / mass

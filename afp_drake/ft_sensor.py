@@ -1,0 +1,204 @@
+"""The 6-axis force/torque sensor between flange and AFP head (SPEC §2).
+
+The measurement is the reaction wrench of the weld between the sensor body and the head
+(`MultibodyPlant.get_reaction_forces_output_port()`): the wrench the sensor applies to the
+tool, on the weld's child frame S. At rest, the sensor carries the contact wrench plus the
+tool's weight; like a real F/T driver with tool gravity compensation we remove the weight
+(mass and COM known from the model), so the output is the wrench the part exerts on the
+tool:
+
+    F_contact = −F_reaction − F_gravity(tool),   both about S's origin.
+
+In transients the tool's inertia forces remain in the reading, as on a real sensor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from afp_drake.errors import AfpInputError
+
+
+@dataclass
+class FtSensorConfig:
+    """Sensor non-idealities; all off by default (ideal, instantaneous sensor).
+
+    noise_force_std / noise_torque_std: white Gaussian noise (N, N·m), seeded.
+    lowpass_cutoff_hz: first-order low-pass filter on the wrench (0 = off).
+    delay_steps: transport delay in sample periods (0 = off).
+    period: sample period of the processed measurement (s).
+    """
+
+    noise_force_std: float = 0.0
+    noise_torque_std: float = 0.0
+    lowpass_cutoff_hz: float = 0.0
+    delay_steps: int = 0
+    period: float = 1e-3
+    seed: int = 0
+
+    def any_processing(self) -> bool:
+        return bool(
+            self.noise_force_std > 0
+            or self.noise_torque_std > 0
+            or self.lowpass_cutoff_hz > 0
+            or self.delay_steps > 0
+        )
+
+    def validate(self) -> None:
+        for name in ("noise_force_std", "noise_torque_std", "lowpass_cutoff_hz"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise AfpInputError(f"ft_sensor.{name} = {v!r} must be ≥ 0")
+        if self.delay_steps < 0 or int(self.delay_steps) != self.delay_steps:
+            raise AfpInputError(
+                f"ft_sensor.delay_steps = {self.delay_steps!r} must be an integer ≥ 0"
+            )
+        if not (np.isfinite(self.period) and self.period > 0):
+            raise AfpInputError(f"ft_sensor.period = {self.period!r} must be > 0")
+
+
+class ForceTorqueSensor(LeafSystem):
+    """Contact wrench on the tool from the F/T weld's reaction force.
+
+    Wrench vectors are in sensor order [Fx, Fy, Fz, Mx, My, Mz] (N, N·m), moments about
+    the sensor frame origin S.
+
+    Inputs:
+        reaction_forces: the plant's reaction forces (abstract, per joint).
+        body_poses: the plant's body poses (abstract), for R_WS.
+        normal_W (3, optional): unit surface normal out of the part, in world. When not
+            connected, the tool axis −z_C (= −z_S) is used.
+    Outputs:
+        wrench_S (6): contact wrench on the tool, expressed in S.
+        wrench_W (6): the same, expressed in world (moment still about S's origin).
+        force_magnitude (1): |F| = sqrt(Fx² + Fy² + Fz²) (paper eq. 9), N.
+        normal_force (1): n·F, N (positive when the tool presses on the part).
+    State (only with noise / low-pass / delay): the processed wrench_S, the delay line
+        and the noise generator; updated every `period` seconds.
+    Parameters: the tool mass (kg) and COM in S (m), fixed at construction.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        weld_joint,
+        tool_mass: float,
+        p_SToolcm: np.ndarray,
+        config: FtSensorConfig | None = None,
+    ):
+        super().__init__()
+        self._config = config or FtSensorConfig()
+        self._config.validate()
+        self._joint_index = int(weld_joint.index())
+        self._body_index = int(weld_joint.child_body().index())
+        # S is the weld's child frame; the reaction force is given at S, expressed in S.
+        self._R_BS = weld_joint.frame_on_child().GetFixedPoseInBodyFrame().rotation().matrix()
+        g_W = plant.gravity_field().gravity_vector()
+        self._weight_W = tool_mass * np.asarray(g_W)  # N
+        self._p_SCm = np.asarray(p_SToolcm, dtype=float)
+
+        self._reaction_port = self.DeclareAbstractInputPort(
+            "reaction_forces", plant.get_reaction_forces_output_port().Allocate()
+        )
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
+        self._normal_port = self.DeclareVectorInputPort("normal_W", 3)
+
+        if self._config.any_processing():
+            c = self._config
+            self._alpha = (
+                1.0 - np.exp(-2.0 * np.pi * c.lowpass_cutoff_hz * c.period)
+                if c.lowpass_cutoff_hz > 0
+                else 1.0
+            )
+            # y_{k-1} of the filter, the noise sample held over this period, and the
+            # delay line of processed samples (oldest first; the output is the oldest).
+            self._filtered = self.DeclareDiscreteState(6)
+            self._noise = self.DeclareDiscreteState(6)
+            self._delay = (
+                self.DeclareDiscreteState(int(c.delay_steps) * 6) if c.delay_steps > 0 else None
+            )
+            self._rng = self.DeclareAbstractState(AbstractValue.Make(np.random.default_rng(c.seed)))
+            self.DeclarePeriodicUnrestrictedUpdateEvent(c.period, 0.0, self._update)
+        self.DeclareVectorOutputPort("wrench_S", 6, self._calc_wrench_S)
+        self.DeclareVectorOutputPort("wrench_W", 6, self._calc_wrench_W)
+        self.DeclareVectorOutputPort("force_magnitude", 1, self._calc_magnitude)
+        self.DeclareVectorOutputPort("normal_force", 1, self._calc_normal)
+
+    # -- the ideal measurement ---------------------------------------------------------
+    def _R_WS(self, context: Context) -> np.ndarray:
+        X_WB = self._poses_port.Eval(context)[self._body_index]
+        return X_WB.rotation().matrix() @ self._R_BS
+
+    def ideal_wrench_S(self, context: Context) -> np.ndarray:
+        """Gravity-compensated contact wrench on the tool in S, [F; M], no processing."""
+        F = self._reaction_port.Eval(context)[self._joint_index]
+        if not F.get_coeffs().any():
+            # The plant's sampled reaction forces are all zero until its first step
+            # (events at t = 0 see them so). A weld carrying the tool's weight is never
+            # exactly unloaded, so this is "no sample yet": report no contact.
+            return np.zeros(6)
+        R_WS = self._R_WS(context)
+        w_S = R_WS.T @ self._weight_W  # tool weight in S
+        f = -F.translational() - w_S
+        m = -F.rotational() - np.cross(self._p_SCm, w_S)
+        return np.concatenate([f, m])
+
+    def _processed_now(self, context: Context) -> np.ndarray:
+        """Noise + low-pass applied to the current ideal reading (before the delay)."""
+        x = self.ideal_wrench_S(context) + context.get_discrete_state(self._noise).get_value()
+        y_prev = context.get_discrete_state(self._filtered).get_value()
+        return y_prev + self._alpha * (x - y_prev)
+
+    def _measured_S(self, context: Context) -> np.ndarray:
+        if not self._config.any_processing():
+            return self.ideal_wrench_S(context)
+        if self._delay is not None:
+            return context.get_discrete_state(self._delay).get_value()[:6].copy()
+        return self._processed_now(context)
+
+    def _update(self, context: Context, state) -> None:
+        c = self._config
+        y = self._processed_now(context)
+        state.get_mutable_discrete_state(int(self._filtered)).set_value(y)
+        if self._delay is not None:
+            d = state.get_mutable_discrete_state(int(self._delay))
+            buf = d.get_value().copy()
+            buf[:-6] = buf[6:]
+            buf[-6:] = y
+            d.set_value(buf)
+        rng = state.get_mutable_abstract_state(int(self._rng)).get_value()
+        noise = np.zeros(6)
+        if c.noise_force_std > 0:
+            noise[:3] = rng.normal(0.0, c.noise_force_std, 3)
+        if c.noise_torque_std > 0:
+            noise[3:] = rng.normal(0.0, c.noise_torque_std, 3)
+        state.get_mutable_discrete_state(int(self._noise)).set_value(noise)
+
+    # -- outputs -----------------------------------------------------------------------
+    def _calc_wrench_S(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._measured_S(context))
+
+    def _calc_wrench_W(self, context: Context, output: BasicVector) -> None:
+        w = self._measured_S(context)
+        R = self._R_WS(context)
+        output.SetFromVector(np.concatenate([R @ w[:3], R @ w[3:]]))
+
+    def _calc_magnitude(self, context: Context, output: BasicVector) -> None:
+        f = self._measured_S(context)[:3]
+        output.SetAtIndex(0, float(np.sqrt(f @ f)))
+
+    def _calc_normal(self, context: Context, output: BasicVector) -> None:
+        w = self._measured_S(context)
+        R = self._R_WS(context)
+        if self._normal_port.HasValue(context):
+            n_W = self._normal_port.Eval(context)
+        else:
+            n_W = -R[:, 2]  # out of the part = against the tool axis
+        output.SetAtIndex(0, float(n_W @ (R @ w[:3])))

@@ -1,0 +1,378 @@
+"""The cell: LWA 4P model, AFP head, part mesh, F/T sensor (issue 2)."""
+
+import numpy as np
+import pytest
+import trimesh
+from numpy.testing import assert_allclose
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    JointActuatorIndex,
+    PrismaticJoint,
+    RevoluteJoint,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from afp_drake.cell import (
+    CellConfig,
+    PartConfig,
+    RollerConfig,
+    add_afp_cell,
+    add_afp_head,
+    add_rigid_part,
+)
+from afp_drake.errors import AfpInputError
+from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig
+from afp_drake.mesh_io import load_part_mesh
+
+HALF_PI = np.pi / 2
+
+
+def _rpy(r, p, y):
+    return RollPitchYaw(r, p, y).ToRotationMatrix().matrix()
+
+
+def _T(R=None, p=(0.0, 0.0, 0.0)):
+    M = np.eye(4)
+    M[:3, :3] = np.eye(3) if R is None else R
+    M[:3, 3] = p
+    return M
+
+
+def _Rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def ipa320_flange_pose(q):
+    """Independent chain: the ipa320 LWA 4P description (lwa4p-parameters.md table 1.1),
+    with its own joint frames (rpy offsets), the shoulder at 0.205 and no 0.005263 wrist
+    offset; flange 0.085 along its 6_link z. Our model's flange differs by Rz(π) only."""
+    rows = [
+        ((0, 0, 0.205), (0, 0, 0)),
+        ((0, 0, 0), (HALF_PI, 0, 0)),
+        ((0, 0.350, 0), (0, np.pi, 0)),
+        ((0, 0, 0), (-HALF_PI, np.pi, 0)),
+        ((0, 0, 0.305), (HALF_PI, 0, np.pi)),
+        ((0, 0, 0), (-HALF_PI, 0, 0)),
+    ]
+    M = np.eye(4)
+    for (xyz, rpy), qi in zip(rows, q, strict=True):
+        M = M @ _T(_rpy(*rpy), xyz) @ _T(_Rz(qi))
+    return M @ _T(p=(0, 0, 0.085))
+
+
+@pytest.fixture(scope="module")
+def bare_arm():
+    builder = DiagramBuilder()
+    cell = add_afp_cell(builder, CellConfig(with_head=False))
+    return cell
+
+
+@pytest.fixture(scope="module")
+def plate_stl(tmp_path_factory):
+    """A 300 × 300 × 20 mm plate with its top face at z = 0."""
+    plate = trimesh.creation.box((0.3, 0.3, 0.02))
+    plate.apply_translation([0, 0, -0.01])
+    path = tmp_path_factory.mktemp("parts") / "plate.stl"
+    plate.export(path)
+    return path
+
+
+def test_model_has_six_actuated_revolute_joints(bare_arm):
+    plant = bare_arm.plant
+    assert plant.num_positions() == 6
+    assert plant.num_actuators() == 6
+    for joint in bare_arm.arm_joints:
+        assert isinstance(joint, RevoluteJoint)
+    limits = [plant.get_joint_actuator(JointActuatorIndex(i)).effort_limit() for i in range(6)]
+    assert_allclose(limits, [64, 64, 64, 64, 19, 19])
+    # Reflected rotor inertia (gear 160 / 100) is in the actuators.
+    reflected = [
+        plant.get_joint_actuator(JointActuatorIndex(i)).default_reflected_inertia()
+        for i in range(6)
+    ]
+    assert_allclose(reflected, [0.6912] * 4 + [0.21] * 2, rtol=1e-9)
+
+
+def test_arm_mass_is_12_kg(bare_arm):
+    plant = bare_arm.plant
+    links = [plant.GetBodyByName(f"link{i}", bare_arm.arm) for i in range(1, 7)]
+    assert sum(b.default_mass() for b in links) == pytest.approx(12.0, rel=0.01)
+
+
+def test_flange_height_at_zero(bare_arm):
+    plant = bare_arm.plant
+    context = plant.CreateDefaultContext()
+    p_WF = plant.CalcRelativeTransform(context, plant.world_frame(), bare_arm.flange_frame)
+    assert_allclose(p_WF.translation(), [0, 0, 0.945], atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_forward_kinematics_matches_independent_chain(bare_arm, seed):
+    plant = bare_arm.plant
+    context = plant.CreateDefaultContext()
+    q = np.random.default_rng(seed).uniform(-2.5, 2.5, 6) if seed else np.zeros(6)
+    plant.SetPositions(context, q)
+    X_WF = plant.CalcRelativeTransform(context, plant.world_frame(), bare_arm.flange_frame)
+    M = ipa320_flange_pose(q)
+    assert_allclose(X_WF.translation(), M[:3, 3], atol=1e-9)
+    # Same tool axis; in-plane axes differ by the documented Rz(π).
+    assert_allclose(X_WF.rotation().matrix(), M[:3, :3] @ _Rz(np.pi), atol=1e-9)
+
+
+def test_j2_gravity_torque_horizontal_arm(bare_arm):
+    plant = bare_arm.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, [0, HALF_PI, 0, 0, 0, 0])
+    p_WF = plant.CalcRelativeTransform(context, plant.world_frame(), bare_arm.flange_frame)
+    assert abs(p_WF.translation()[2] - 0.205) < 1e-9, "arm is horizontal"
+    tau_g = plant.CalcGravityGeneralizedForces(context)
+    assert 30.0 <= abs(tau_g[1]) <= 36.0
+
+
+def test_cell_with_head_and_part(plate_stl):
+    builder = DiagramBuilder()
+    cell = add_afp_cell(
+        builder, CellConfig(part=PartConfig(stl=str(plate_stl), translation=[0.4, 0, 0.1]))
+    )
+    plant = cell.plant
+    assert plant.num_positions() == 6, "head and part add no degrees of freedom"
+    assert cell.tool_mass == pytest.approx(1.0)
+    context = plant.CreateDefaultContext()
+    X_FC = plant.CalcRelativeTransform(context, cell.flange_frame, cell.contact_frame)
+    # Roller centre 0.150 m from the flange face, contact line one radius further.
+    assert_allclose(X_FC.translation(), [0, 0, 0.150 + 0.025], atol=1e-12)
+    assert_allclose(X_FC.rotation().matrix(), np.eye(3), atol=1e-12)
+    X_WP = plant.CalcRelativeTransform(
+        context, plant.world_frame(), plant.GetBodyByName("part_body").body_frame()
+    )
+    assert_allclose(X_WP.translation(), [0.4, 0, 0.1])
+
+
+# ---- F/T sensor ------------------------------------------------------------------------
+
+
+def build_press_rig(plate_stl, press_force, roller=None, sensor_config=None):
+    """The head on a vertical slider above a plate, tool pointing down; the slider
+    actuator carries the moving weight and presses with a known extra force."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback"),
+        builder,
+    )
+    carriage = plant.AddRigidBody(
+        "carriage", SpatialInertia(0.5, np.zeros(3), UnitInertia(0.01, 0.01, 0.01))
+    )
+    slider = plant.AddJoint(
+        PrismaticJoint("slider", plant.world_frame(), carriage.body_frame(), [0, 0, 1])
+    )
+    plant.AddJointActuator("slider_drive", slider)
+    mount = plant.AddFrame(
+        FixedOffsetFrame(
+            "mount", carriage.body_frame(), RigidTransform(RollPitchYaw(np.pi, 0, 0), [0, 0, 0])
+        )
+    )
+    head, contact_frame = add_afp_head(plant, mount, roller or RollerConfig())
+    add_rigid_part(plant, load_part_mesh(plate_stl), RigidTransform(), PartConfig())
+    plant.Finalize()
+    weld = plant.GetJointByName("ft_sensor_weld", head)
+    from afp_drake.cell import _distal_mass_properties
+
+    tool_mass, p_SCm = _distal_mass_properties(plant, weld)
+    sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, tool_mass, p_SCm, sensor_config))
+    builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
+    moving_mass = 0.5 + 1.5
+    g = 9.81
+    drive = builder.AddSystem(ConstantVectorSource([moving_mass * g - press_force]))
+    builder.Connect(drive.get_output_port(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    plant_context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
+    # Contact frame just at the plate's surface.
+    X_carriage_C = 0.040 + 0.110 + (roller or RollerConfig()).radius
+    slider.set_translation(plant_context, X_carriage_C)
+    return simulator, plant, sensor
+
+
+def _window_mean(simulator, plant, sensor, t_end, n=200):
+    """Mean contact force (ContactResults) and sensor normal force over the last n steps."""
+    root = simulator.get_mutable_context()
+    pc = plant.GetMyContextFromRoot(root)
+    sc = sensor.GetMyContextFromRoot(root)
+    contact, measured = [], []
+    t0 = t_end - n * 1e-3
+    simulator.AdvanceTo(t0)
+    for k in range(1, n + 1):
+        simulator.AdvanceTo(t0 + k * 1e-3)
+        results = plant.get_contact_results_output_port().Eval(pc)
+        F = sum(
+            results.hydroelastic_contact_info(i).F_Ac_W().translational()
+            for i in range(results.num_hydroelastic_contacts())
+        )
+        contact.append(abs(F[2]))
+        measured.append(sensor.GetOutputPort("normal_force").Eval(sc)[0])
+    return np.mean(contact), np.mean(measured), np.array(contact), np.array(measured)
+
+
+def test_roller_pressed_with_10N_settles_and_sensor_agrees(plate_stl):
+    simulator, plant, sensor = build_press_rig(plate_stl, press_force=10.0)
+    contact, measured, contact_k, measured_k = _window_mean(simulator, plant, sensor, 2.0)
+    assert contact == pytest.approx(10.0, rel=0.02)
+    assert abs(measured - contact) < 0.05
+    # Settled, not just right on average.
+    assert np.ptp(contact_k) < 0.2
+
+
+def test_sensor_reads_zero_in_free_air_at_rest():
+    builder = DiagramBuilder()
+    cell = add_afp_cell(builder, CellConfig())
+    plant = cell.plant
+    sensor = builder.AddSystem(
+        ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm)
+    )
+    builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
+    builder.ExportInput(plant.get_actuation_input_port(), "tau")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(context)
+    q = np.array([0.3, 0.6, -1.1, 0.4, 0.9, -0.5])
+    plant.SetPositions(pc, q)
+    # Hold the arm with exact gravity compensation: it stays at rest.
+    tau_hold = -plant.CalcGravityGeneralizedForces(pc)
+    diagram.get_input_port(0).FixValue(context, tau_hold)
+    simulator = Simulator(diagram, context)
+    simulator.AdvanceTo(0.05)
+    assert np.max(np.abs(plant.GetVelocities(pc))) < 1e-9
+    sc = sensor.GetMyContextFromRoot(context)
+    wrench = sensor.GetOutputPort("wrench_S").Eval(sc)
+    assert np.max(np.abs(wrench[:3])) < 0.01
+    assert sensor.GetOutputPort("force_magnitude").Eval(sc)[0] < 0.01
+    # Without gravity removal the sensor would read the tool's 9.81 N weight.
+    F = plant.get_reaction_forces_output_port().Eval(pc)[cell.ft_weld.index()]
+    assert np.linalg.norm(F.translational()) == pytest.approx(9.81, rel=1e-6)
+
+
+def test_sensor_delay_and_lowpass(plate_stl):
+    """Transport delay shifts the reading by N samples; the low-pass follows
+    y_k = y_{k-1} + a (x_k − y_{k-1}), a = 1 − exp(−2π f_c T)."""
+    ideal, plant, ideal_sensor = build_press_rig(plate_stl, 10.0)
+    delayed, _, delayed_sensor = build_press_rig(
+        plate_stl, 10.0, sensor_config=FtSensorConfig(delay_steps=5)
+    )
+
+    def trace(sim, sensor, n=60):
+        root = sim.get_mutable_context()
+        sc = sensor.GetMyContextFromRoot(root)
+        out = []
+        for k in range(n):
+            sim.AdvanceTo(k * 1e-3)
+            out.append(sensor.GetOutputPort("normal_force").Eval(sc)[0])
+        return np.array(out)
+
+    x = trace(ideal, ideal_sensor)
+    y = trace(delayed, delayed_sensor)
+    assert np.ptp(x[10:]) > 0.1, "the test needs a changing force"
+    assert_allclose(y[6:], x[1:-5], atol=1e-9)
+    # Before the delay line fills (and at t = 0, before the plant's first step) it reads 0.
+    assert_allclose(y[:6], 0.0)
+
+    fc = 20.0
+    filtered, _, filtered_sensor = build_press_rig(
+        plate_stl, 10.0, sensor_config=FtSensorConfig(lowpass_cutoff_hz=fc)
+    )
+    z = trace(filtered, filtered_sensor)
+    a = 1.0 - np.exp(-2 * np.pi * fc * 1e-3)
+    # From the second sample on (the t = 0 event saw no sample yet).
+    assert_allclose(z[2:], z[1:-1] + a * (x[2:] - z[1:-1]), atol=1e-9)
+
+
+def test_sensor_noise_is_seeded_gaussian(plate_stl):
+    def run(seed):
+        sim, _, sensor = build_press_rig(
+            plate_stl, 10.0, sensor_config=FtSensorConfig(noise_force_std=0.2, seed=seed)
+        )
+        root = sim.get_mutable_context()
+        sc = sensor.GetMyContextFromRoot(root)
+        out = []
+        for k in range(1, 400):
+            sim.AdvanceTo(1.0 + k * 1e-3)
+            out.append(sensor.GetOutputPort("wrench_S").Eval(sc)[:3])
+        return np.array(out)
+
+    a, b, c = run(1), run(1), run(2)
+    assert_allclose(a, b)
+    assert not np.allclose(a, c)
+    # x and y are pure noise here (no tangential force): std close to 0.2 N.
+    assert np.std(a[:, 0]) == pytest.approx(0.2, rel=0.15)
+
+
+def test_sensor_config_rejects_bad_values():
+    with pytest.raises(AfpInputError, match="delay_steps"):
+        FtSensorConfig(delay_steps=-1).validate()
+    with pytest.raises(AfpInputError, match="noise_force_std"):
+        FtSensorConfig(noise_force_std=-0.1).validate()
+
+
+# ---- bad input -------------------------------------------------------------------------
+
+
+def test_missing_part_file_is_named(tmp_path):
+    missing = tmp_path / "nope.stl"
+    with pytest.raises(AfpInputError, match=r"nope\.stl: file not found"):
+        add_afp_cell(DiagramBuilder(), CellConfig(part=PartConfig(stl=str(missing))))
+
+
+def test_not_a_mesh(tmp_path):
+    bogus = tmp_path / "bogus.stl"
+    bogus.write_bytes(b"this is not an STL file, just some text that is long enough" * 3)
+    with pytest.raises(AfpInputError, match=r"bogus\.stl: (not an STL|corrupt)"):
+        load_part_mesh(bogus)
+
+
+def test_zero_faces(tmp_path):
+    empty = tmp_path / "empty_solid.stl"
+    empty.write_bytes(b"\0" * 80 + (0).to_bytes(4, "little"))
+    with pytest.raises(AfpInputError, match=r"empty_solid\.stl: mesh has zero faces"):
+        load_part_mesh(empty)
+
+
+def test_non_finite_vertices(tmp_path):
+    mesh = trimesh.creation.box((0.1, 0.1, 0.1))
+    vertices = mesh.vertices.copy()
+    vertices[3, 1] = np.nan
+    path = tmp_path / "nan.stl"
+    trimesh.Trimesh(vertices, mesh.faces, process=False).export(path)
+    with pytest.raises(AfpInputError, match=r"nan\.stl: .*non-finite"):
+        load_part_mesh(path)
+
+
+def test_millimetre_mesh(tmp_path):
+    mesh = trimesh.creation.box((300.0, 200.0, 20.0))  # a plate drawn in millimetres
+    path = tmp_path / "plate_mm.stl"
+    mesh.export(path)
+    with pytest.raises(AfpInputError, match=r"plate_mm\.stl: .*millimetres"):
+        load_part_mesh(path, units="m")
+    for units in ("mm", "auto"):
+        part = load_part_mesh(path, units=units)
+        assert part.units == "mm"
+        assert_allclose(sorted(part.mesh.extents), [0.02, 0.2, 0.3])
+
+
+def test_bad_cell_config_is_named():
+    with pytest.raises(AfpInputError, match="cell.roller.radius"):
+        add_afp_cell(DiagramBuilder(), CellConfig(roller=RollerConfig(radius=-0.01)))
+    with pytest.raises(AfpInputError, match="discrete_contact_approximation"):
+        add_afp_cell(DiagramBuilder(), CellConfig(discrete_contact_approximation="magic"))
+    with pytest.raises(AfpInputError, match="joint_damping"):
+        add_afp_cell(DiagramBuilder(), CellConfig(joint_damping=[1.0, 2.0]))
