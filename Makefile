@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/afp-drake demo
+	$(BIN)/afp-drake press
 
 test: $(STAMP)
 	$(BIN)/ruff check .

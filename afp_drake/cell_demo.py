@@ -1,0 +1,189 @@
+"""A cell demo: the arm presses the roller on a part with a known force.
+
+The arm holds a configuration q* (from inverse kinematics: roller contact frame C on the
+surface point, tool axis along the inward normal) under a feed-forward torque
+
+    τ = −τ_g(q*) + J_v,C(q*)ᵀ (F_press · z_C) + K_p (q* − q) − K_d v
+
+(gravity compensation of arm and head, the press force mapped through the contact-frame
+Jacobian, and a soft joint PD that only keeps the arm from drifting). Everything in the
+loop except the F/T sensor is a Drake C++ system, so this also serves to measure the
+plant's own step cost (benchmarks/contact_step.py).
+
+Command: `afp-drake press [--part STL] [--force 10] [--duration 2]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import PidController
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource
+
+from afp_drake import PROJECT_ROOT
+from afp_drake.cell import CellConfig, CellHandles, PartConfig, add_afp_cell
+from afp_drake.errors import AfpInputError
+from afp_drake.ft_sensor import ForceTorqueSensor
+from afp_drake.kinematics import R_WC_from_normal_tangent, solve_tool_pose
+
+#: An elbow-up, tool-down configuration: the seed for pressing near (0.45, 0, 0.2).
+Q_SEED_TOOL_DOWN = np.array([0.0, 0.5, 1.5, 0.0, 1.0, 0.0])
+
+
+@dataclass
+class PressDemo:
+    diagram: Diagram
+    cell: CellHandles
+    sensor: ForceTorqueSensor | None
+    q_star: np.ndarray
+    press_force: float
+
+
+def make_plate_stl(path, size=(0.30, 0.30, 0.02)) -> str:
+    """A flat plate with its top face at z = 0 of its own frame (for tests and demos)."""
+    plate = trimesh.creation.box(size)
+    plate.apply_translation([0.0, 0.0, -size[2] / 2])
+    plate.export(path)
+    return str(path)
+
+
+def build_press_demo(
+    part: PartConfig,
+    p_WQ: np.ndarray,
+    n_W: np.ndarray,
+    t_W: np.ndarray,
+    press_force: float = 10.0,
+    cell_config: CellConfig | None = None,
+    with_sensor: bool = True,
+    kp: float = 30.0,
+    kd: float = 5.0,
+) -> PressDemo:
+    """The cell with the arm pressing the roller on surface point Q (normal n, feed t)."""
+    config = cell_config or CellConfig()
+    config.part = part
+    builder = DiagramBuilder()
+    cell = add_afp_cell(builder, config)
+    plant = cell.plant
+    X_WC = RigidTransform(R_WC_from_normal_tangent(n_W, t_W), np.asarray(p_WQ, dtype=float))
+    q_star, ok = solve_tool_pose(plant, cell.contact_frame, X_WC, Q_SEED_TOOL_DOWN)
+    if not ok:
+        raise AfpInputError(
+            f"press point {np.round(p_WQ, 4).tolist()} with normal {np.round(n_W, 3).tolist()} "
+            "is not reachable with the tool along the normal"
+        )
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q_star)
+    J = plant.CalcJacobianTranslationalVelocity(
+        context,
+        JacobianWrtVariable.kV,
+        cell.contact_frame,
+        np.zeros(3),
+        plant.world_frame(),
+        plant.world_frame(),
+    )
+    z_C = plant.CalcRelativeTransform(context, plant.world_frame(), cell.contact_frame).rotation()
+    tau_ff = -plant.CalcGravityGeneralizedForces(context) + J.T @ (press_force * z_C.matrix()[:, 2])
+
+    n = plant.num_positions()
+    feedforward = builder.AddSystem(ConstantVectorSource(tau_ff))
+    desired = builder.AddSystem(ConstantVectorSource(np.concatenate([q_star, np.zeros(n)])))
+    pd = builder.AddSystem(PidController(np.full(n, kp), np.zeros(n), np.full(n, kd)))
+    adder = builder.AddSystem(Adder(2, n))
+    builder.Connect(plant.get_state_output_port(), pd.get_input_port_estimated_state())
+    builder.Connect(desired.get_output_port(), pd.get_input_port_desired_state())
+    builder.Connect(pd.get_output_port_control(), adder.get_input_port(0))
+    builder.Connect(feedforward.get_output_port(), adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), plant.get_actuation_input_port())
+    sensor = None
+    if with_sensor:
+        sensor = builder.AddSystem(
+            ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm)
+        )
+        builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
+        builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
+    diagram = builder.Build()
+    return PressDemo(diagram, cell, sensor, q_star, press_force)
+
+
+def contact_force_W(cell: CellHandles, plant_context) -> np.ndarray:
+    """Sum of all contact forces on the tool from ContactResults (N, world)."""
+    results = cell.plant.get_contact_results_output_port().Eval(plant_context)
+    total = np.zeros(3)
+    for i in range(results.num_hydroelastic_contacts()):
+        info = results.hydroelastic_contact_info(i)
+        total += info.F_Ac_W().translational()
+    for i in range(results.num_point_pair_contacts()):
+        total += results.point_pair_contact_info(i).contact_force()
+    return total
+
+
+def run_press(demo: PressDemo, duration: float) -> dict:
+    simulator = Simulator(demo.diagram)
+    root = simulator.get_mutable_context()
+    plant_context = demo.cell.plant.GetMyContextFromRoot(root)
+    demo.cell.plant.SetPositions(plant_context, demo.q_star)
+    simulator.Initialize()
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - t0
+    F = contact_force_W(demo.cell, plant_context)
+    out = {
+        "contact_force_W_N": F.tolist(),
+        "contact_force_N": float(np.linalg.norm(F)),
+        "wall_time_s": wall,
+        "realtime_factor": duration / wall,
+    }
+    if demo.sensor is not None:
+        sc = demo.sensor.GetMyContextFromRoot(root)
+        out["sensor_normal_force_N"] = float(demo.sensor.GetOutputPort("normal_force").Eval(sc)[0])
+        out["sensor_force_magnitude_N"] = float(
+            demo.sensor.GetOutputPort("force_magnitude").Eval(sc)[0]
+        )
+    return out
+
+
+def _run_cli(args: argparse.Namespace) -> int:
+    if args.part:
+        part = PartConfig(stl=args.part, units=args.units)
+        p_WQ, n_W = np.array(args.point), np.array([0.0, 0.0, 1.0])
+    else:
+        cache = PROJECT_ROOT / "cache"
+        cache.mkdir(exist_ok=True)
+        part = PartConfig(stl=make_plate_stl(cache / "plate.stl"), translation=[0.45, 0, 0.2])
+        p_WQ, n_W = np.array([0.45, 0.0, 0.2]), np.array([0.0, 0.0, 1.0])
+    demo = build_press_demo(part, p_WQ, n_W, np.array([-1.0, 0.0, 0.0]), args.force)
+    out = run_press(demo, args.duration)
+    rtf = out["realtime_factor"]
+    print(f"pressed {args.force:g} N for {args.duration:g} s (realtime factor {rtf:.2f})")
+    print(f"  contact force (ContactResults): {out['contact_force_N']:.3f} N")
+    print(f"  F/T sensor normal force:        {out['sensor_normal_force_N']:.3f} N")
+    return 0
+
+
+def register_cli(subparsers) -> None:
+    p = subparsers.add_parser(
+        "press",
+        help="press the roller on a part with a known force and print the measured force",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--part", default="", help="part STL (default: a flat plate)")
+    p.add_argument("--units", default="auto", choices=("auto", "m", "mm"))
+    p.add_argument(
+        "--point",
+        type=float,
+        nargs=3,
+        default=[0.45, 0.0, 0.2],
+        metavar=("X", "Y", "Z"),
+        help="press point in world (m), with --part",
+    )
+    p.add_argument("--force", type=float, default=10.0, help="press force (N)")
+    p.add_argument("--duration", type=float, default=2.0, help="simulated time (s)")
+    p.set_defaults(func=_run_cli)

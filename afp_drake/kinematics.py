@@ -1,0 +1,88 @@
+"""Tool-pose kinematics: the roller contact frame C against a surface, and inverse
+kinematics for it with Drake's `InverseKinematics`.
+
+Convention (SPEC §4): C's z axis runs along the tool axis *into* the part, i.e. along the
+inward surface normal −n (n points out of the part, towards the tool); C's x axis is the
+feed direction (the course tangent, made perpendicular to z), so the roller axle (C's y)
+is perpendicular to the feed direction; the deviation angle φ between tool axis and
+tangent plane is then π/2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame
+from pydrake.solvers import Solve
+
+from afp_drake.errors import AfpInputError
+
+#: Planning margin from the joint limits (rad); ipa320 uses 0.02, drivers reject ~0.05.
+JOINT_LIMIT_MARGIN = 0.03
+
+
+def R_WC_from_normal_tangent(n_W: np.ndarray, t_W: np.ndarray) -> RotationMatrix:
+    """Tool orientation for a surface point: z = −n (into the part), x = feed direction."""
+    n = np.asarray(n_W, dtype=float)
+    n = n / np.linalg.norm(n)
+    z = -n
+    x = np.asarray(t_W, dtype=float) - (np.asarray(t_W, dtype=float) @ z) * z
+    norm_x = np.linalg.norm(x)
+    if norm_x < 1e-9:
+        raise AfpInputError("feed direction is parallel to the surface normal")
+    x /= norm_x
+    y = np.cross(z, x)
+    return RotationMatrix(np.column_stack([x, y, z]))
+
+
+def joint_bounds(plant: MultibodyPlant, margin: float = JOINT_LIMIT_MARGIN):
+    """Position limits shrunk by `margin` on each side (rad)."""
+    lower = plant.GetPositionLowerLimits() + margin
+    upper = plant.GetPositionUpperLimits() - margin
+    return lower, upper
+
+
+def solve_tool_pose(
+    plant: MultibodyPlant,
+    frame_C: Frame,
+    X_WC: RigidTransform,
+    q_seed: np.ndarray,
+    position_tolerance: float = 1e-6,
+    angle_tolerance: float = 1e-4,
+    margin: float = JOINT_LIMIT_MARGIN,
+) -> tuple[np.ndarray, bool]:
+    """One IK solve for the pose X_WC of frame C, staying near `q_seed`.
+
+    Returns (q, success). The cost ‖q − q_seed‖² keeps consecutive solves on one branch.
+    """
+    ik = InverseKinematics(plant, with_joint_limits=False)
+    q = ik.q()
+    lower, upper = joint_bounds(plant, margin)
+    prog = ik.get_mutable_prog()
+    prog.AddBoundingBoxConstraint(lower, upper, q)
+    p = X_WC.translation()
+    ik.AddPositionConstraint(
+        frame_C,
+        np.zeros(3),
+        plant.world_frame(),
+        p - position_tolerance,
+        p + position_tolerance,
+    )
+    ik.AddOrientationConstraint(
+        frame_C, RotationMatrix(), plant.world_frame(), X_WC.rotation(), angle_tolerance
+    )
+    seed = np.clip(np.asarray(q_seed, dtype=float), lower, upper)
+    prog.AddQuadraticErrorCost(np.eye(len(seed)), seed, q)
+    prog.SetInitialGuess(q, seed)
+    result = Solve(prog)
+    return result.GetSolution(q), bool(result.is_success())
+
+
+def contact_frame_pose(
+    plant: MultibodyPlant, context, frame_C: Frame, q: np.ndarray
+) -> RigidTransform:
+    """X_WC at configuration q (sets q in `context`)."""
+    plant.SetPositions(context, q)
+    return plant.CalcRelativeTransform(context, plant.world_frame(), frame_C)
