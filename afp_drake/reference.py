@@ -1,0 +1,246 @@
+"""The timed Cartesian reference of the roller contact frame C (SPEC §4-5).
+
+A reference is a sequence of segments, each a pose X_WC(t) over [t0, t1]:
+
+* free motion (approach, transfer): straight line and slerp under a quintic time scaling
+  (zero velocity and acceleration at both ends, so position, velocity and acceleration
+  are continuous);
+* descent / retract: along the surface normal, same time scaling;
+* course: the tool on the surface at constant feed rate, with a smooth ramp from rest to
+  the feed rate and back (quintic smooth-step in velocity) so q̇_d stays continuous;
+* hold: a constant pose.
+
+On the course the tool's z axis is the inward normal (φ = π/2) and its x axis the feed
+direction (or its opposite: the roller is symmetric about its axle, and the LWA 4P's
+±170° wrist reaches only one of the two for a given course; `CourseSegment.flip_yaw`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from scipy.interpolate import CubicSpline
+
+from afp_drake.errors import AfpInputError
+from afp_drake.kinematics import R_WC_from_normal_tangent
+
+
+class Phase(IntEnum):
+    """What the tool is doing; logged and used for metrics (contact phase = COURSE)."""
+
+    HOLD = 0
+    APPROACH = 1
+    DESCENT = 2
+    COURSE = 3
+    RETRACT = 4
+    TRANSFER = 5
+
+
+def quintic(tau: np.ndarray | float):
+    """Smooth step s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on [0, 1] and its first two derivatives."""
+    tau = np.clip(tau, 0.0, 1.0)
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2
+    dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
+    return s, ds, dds
+
+
+class CoursePath:
+    """A course as a continuous curve on the surface: cubic splines of position and
+    normal over arc length (from the planner's resampled points), in world.
+
+    Args:
+        points_W (N×3), normals_W (N×3, out of the part): the course in world.
+        name: e.g. "T01".
+    """
+
+    def __init__(self, points_W: np.ndarray, normals_W: np.ndarray, name: str = "course"):
+        p = np.asarray(points_W, dtype=float)
+        n = np.asarray(normals_W, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or n.shape != p.shape:
+            raise AfpInputError(
+                f"course {name}: points and normals must both be N×3 (got {p.shape}, {n.shape})"
+            )
+        if len(p) < 2:
+            raise AfpInputError(f"course {name}: needs at least 2 points (got {len(p)})")
+        if not (np.isfinite(p).all() and np.isfinite(n).all()):
+            raise AfpInputError(f"course {name}: non-finite point or normal")
+        steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        keep = np.concatenate([[True], steps > 1e-9])
+        p, n = p[keep], n[keep]
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        self.name = name
+        self.length = float(s[-1])
+        self.s_knots = s
+        self.points_W = p
+        self.normals_W = n / np.linalg.norm(n, axis=1, keepdims=True)
+        self._p = CubicSpline(s, p, axis=0, bc_type="natural")
+        self._n = CubicSpline(s, self.normals_W, axis=0, bc_type="natural")
+        self._dp = self._p.derivative()
+
+    def reversed(self) -> CoursePath:
+        return CoursePath(self.points_W[::-1], self.normals_W[::-1], self.name)
+
+    def at(self, s: np.ndarray | float):
+        """(p, n, t) at arc length s: position, unit outward normal, unit feed tangent."""
+        s = np.clip(s, 0.0, self.length)
+        p = self._p(s)
+        n = self._n(s)
+        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+        t = self._dp(s)
+        t = t - np.sum(t * n, axis=-1, keepdims=True) * n
+        t = t / np.linalg.norm(t, axis=-1, keepdims=True)
+        return p, n, t
+
+
+def tool_rotation(n_W: np.ndarray, t_W: np.ndarray, flip_yaw: bool) -> RotationMatrix:
+    return R_WC_from_normal_tangent(n_W, -t_W if flip_yaw else t_W)
+
+
+@dataclass
+class Segment:
+    """A piece of the reference over [t0, t1]."""
+
+    t0: float
+    t1: float
+    phase: Phase
+    course_index: int = -1
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+    def pose(self, t: float) -> RigidTransform:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def velocity(self, t: float) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+@dataclass
+class FreeMotionSegment(Segment):
+    """Straight line from X_a to X_b with slerp, under quintic time scaling."""
+
+    X_a: RigidTransform = None
+    X_b: RigidTransform = None
+
+    def _tau(self, t):
+        return (t - self.t0) / self.duration if self.duration > 0 else 1.0
+
+    def pose(self, t: float) -> RigidTransform:
+        s, _, _ = quintic(self._tau(t))
+        p = (1 - s) * self.X_a.translation() + s * self.X_b.translation()
+        qa = self.X_a.rotation().ToQuaternion()
+        qb = self.X_b.rotation().ToQuaternion()
+        q = qa.slerp(float(s), qb)
+        return RigidTransform(RotationMatrix(q), p)
+
+    def velocity(self, t: float) -> np.ndarray:
+        _, ds, _ = quintic(self._tau(t))
+        return (self.X_b.translation() - self.X_a.translation()) * ds / max(self.duration, 1e-12)
+
+
+@dataclass
+class HoldSegment(Segment):
+    X: RigidTransform = None
+
+    def pose(self, t: float) -> RigidTransform:
+        return self.X
+
+    def velocity(self, t: float) -> np.ndarray:
+        return np.zeros(3)
+
+
+@dataclass
+class CourseSegment(Segment):
+    """The tool on the course at feed rate v, ramping in and out over `ramp` seconds."""
+
+    path: CoursePath = None
+    feed_rate: float = 0.01
+    ramp: float = 0.3
+    flip_yaw: bool = False
+
+    @staticmethod
+    def duration_for(length: float, feed_rate: float, ramp: float) -> float:
+        # Each ramp covers v·ramp/2 in `ramp` seconds: total = L/v + ramp.
+        return length / feed_rate + ramp
+
+    def arc_length(self, t: np.ndarray | float):
+        """s(t) and ṡ(t): smooth-step velocity ramps at both ends, constant in between."""
+        v, T, tr = self.feed_rate, self.duration, self.ramp
+        tau = np.asarray(t, dtype=float) - self.t0
+
+        def ramp_dist(x):  # ∫₀ˣ v·smoothstep(u/tr) du
+            u = np.clip(x / tr, 0.0, 1.0)
+            return v * tr * (u**6 - 3 * u**5 + 2.5 * u**4) + v * np.maximum(x - tr, 0.0)
+
+        s = np.where(
+            tau <= T / 2, ramp_dist(tau), self.path.length - ramp_dist(np.maximum(T - tau, 0.0))
+        )
+        u_in = np.clip(tau / tr, 0, 1)
+        u_out = np.clip((T - tau) / tr, 0, 1)
+        sdot = v * np.minimum(quintic(u_in)[0], quintic(u_out)[0])
+        return np.clip(s, 0.0, self.path.length), sdot
+
+    def pose(self, t: float) -> RigidTransform:
+        s, _ = self.arc_length(t)
+        p, n, tan = self.path.at(float(s))
+        return RigidTransform(tool_rotation(n, tan, self.flip_yaw), p)
+
+    def velocity(self, t: float) -> np.ndarray:
+        s, sdot = self.arc_length(t)
+        _, _, tan = self.path.at(float(s))
+        return tan * float(sdot)
+
+
+class CartesianReference:
+    """A timed sequence of segments for the contact frame C."""
+
+    def __init__(self, segments: list[Segment]):
+        if not segments:
+            raise AfpInputError("a reference needs at least one segment")
+        for a, b in zip(segments[:-1], segments[1:], strict=False):
+            if abs(a.t1 - b.t0) > 1e-9:
+                raise AfpInputError("reference segments must be contiguous in time")
+        self.segments = segments
+        self._t0 = np.array([s.t0 for s in segments])
+
+    @property
+    def start_time(self) -> float:
+        return self.segments[0].t0
+
+    @property
+    def end_time(self) -> float:
+        return self.segments[-1].t1
+
+    def segment_at(self, t: float) -> Segment:
+        i = int(np.searchsorted(self._t0, t, side="right") - 1)
+        return self.segments[min(max(i, 0), len(self.segments) - 1)]
+
+    def pose(self, t: float) -> RigidTransform:
+        return self.segment_at(t).pose(min(max(t, self.start_time), self.end_time))
+
+    def velocity(self, t: float) -> np.ndarray:
+        return self.segment_at(t).velocity(min(max(t, self.start_time), self.end_time))
+
+    def phase(self, t: float) -> Phase:
+        return self.segment_at(t).phase
+
+    def course_segments(self) -> list[CourseSegment]:
+        return [s for s in self.segments if isinstance(s, CourseSegment)]
+
+
+def free_motion_duration(
+    X_a: RigidTransform,
+    X_b: RigidTransform,
+    max_speed: float,
+    max_angular_speed: float,
+    min_duration: float,
+) -> float:
+    """Quintic scaling peaks at 1.875× the mean speed: size the time to stay under limits."""
+    d = np.linalg.norm(X_b.translation() - X_a.translation())
+    angle = X_a.rotation().InvertAndCompose(X_b.rotation()).ToAngleAxis().angle()
+    return float(max(min_duration, 1.875 * d / max_speed, 1.875 * angle / max_angular_speed))

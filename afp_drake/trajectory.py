@@ -1,0 +1,434 @@
+"""Desired joint trajectories q_d(t) from courses (SPEC §4-5, issue 4).
+
+`plan_afp_trajectory(cell, courses, X_WC_start, config)` builds
+
+1. the timed Cartesian reference of the roller contact frame C (`reference.py`): approach
+   from the initial tool pose to a stand-off point above the first course, descent along
+   the normal, the course at constant feed rate, retract, transfer at a clearance height
+   to the next course, ..., final retract;
+2. inverse kinematics with Drake's `InverseKinematics` at knots along it (position and
+   orientation constraints, joint limits with a margin), each solve seeded with the
+   previous solution so the arm stays on one branch; knots are refined where forward
+   kinematics of the interpolated q_d strays from the reference;
+3. q_d(t) as a C²-continuous cubic `PiecewisePolynomial` (so q̇_d and q̈_d are
+   continuous), ready for a `TrajectorySource`.
+
+Unreachable points fail with one `AfpInputError` naming the course, the point index, its
+position and how far it is out of reach.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.solvers import Solve
+from pydrake.trajectories import PiecewisePolynomial
+
+from afp_drake.cell import CellHandles
+from afp_drake.errors import AfpInputError
+from afp_drake.kinematics import JOINT_LIMIT_MARGIN, joint_bounds, solve_tool_pose
+from afp_drake.reference import (
+    CartesianReference,
+    CoursePath,
+    CourseSegment,
+    FreeMotionSegment,
+    HoldSegment,
+    Phase,
+    Segment,
+    free_motion_duration,
+    tool_rotation,
+)
+
+
+@dataclass
+class TrajectoryConfig:
+    """How courses become a timed reference and q_d (paper values where it has them)."""
+
+    feed_rate: float = 0.01  # m/s (paper)
+    feed_ramp: float = 0.3  # s, smooth ramp from rest to the feed rate and back
+    standoff: float = 0.02  # m above the surface before descent / after retract
+    transfer_clearance: float = 0.05  # m above the surface while moving between courses
+    free_speed: float = 0.05  # m/s, peak Cartesian speed on free-motion segments
+    free_angular_speed: float = 0.5  # rad/s, peak tool rotation rate on free motion
+    min_free_duration: float = 0.5  # s
+    knot_spacing_course: float = 0.2  # s between IK knots on a course
+    knot_spacing_free: float = 0.1  # s between IK knots on free motion
+    fk_tolerance: float = 1e-5  # m, refine knots until FK of q_d is this close
+    max_refinements: int = 5
+    joint_margin: float = JOINT_LIMIT_MARGIN  # rad from the joint limits
+    alternate_directions: bool = True  # lay course i+1 from the end near course i's end
+
+    def validate(self) -> None:
+        for name in (
+            "feed_rate",
+            "feed_ramp",
+            "standoff",
+            "transfer_clearance",
+            "free_speed",
+            "free_angular_speed",
+            "min_free_duration",
+            "knot_spacing_course",
+            "knot_spacing_free",
+            "fk_tolerance",
+        ):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise AfpInputError(f"trajectory.{name} = {v!r} must be a positive number")
+        if self.joint_margin < 0:
+            raise AfpInputError(f"trajectory.joint_margin = {self.joint_margin} must be ≥ 0")
+
+
+@dataclass
+class JointTrajectory:
+    """q_d(t) and what produced it."""
+
+    q_d: PiecewisePolynomial
+    reference: CartesianReference
+    knot_times: np.ndarray
+    knot_q: np.ndarray  # 6 × K
+    q_start: np.ndarray
+    flips: list[bool] = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def v_d(self) -> PiecewisePolynomial:
+        return self.q_d.derivative(1)
+
+    @property
+    def end_time(self) -> float:
+        return self.q_d.end_time()
+
+
+def _X_above(X_WC: RigidTransform, height: float) -> RigidTransform:
+    """The same pose moved `height` back along the tool axis (away from the part)."""
+    z = X_WC.rotation().matrix()[:, 2]
+    return RigidTransform(X_WC.rotation(), X_WC.translation() - height * z)
+
+
+def build_reference(
+    paths: list[CoursePath],
+    flips: list[bool],
+    config: TrajectoryConfig,
+    X_WC_start: RigidTransform | None = None,
+    hold_at_start: float = 0.0,
+) -> CartesianReference:
+    """Approach (if X_WC_start is given) → [descent, course, retract, transfer]…"""
+    c = config
+    segs: list[Segment] = []
+    t = 0.0
+
+    def add(seg: Segment):
+        nonlocal t
+        segs.append(seg)
+        t = seg.t1
+
+    def free(X_a, X_b, phase, course_index, min_d=c.min_free_duration):
+        T = free_motion_duration(X_a, X_b, c.free_speed, c.free_angular_speed, min_d)
+        add(FreeMotionSegment(t, t + T, phase, course_index, X_a=X_a, X_b=X_b))
+
+    for i, (path, flip) in enumerate(zip(paths, flips, strict=True)):
+        p0, n0, t0 = path.at(0.0)
+        X_start = RigidTransform(tool_rotation(n0, t0, flip), p0)
+        X_pre = _X_above(X_start, c.standoff)
+        if i == 0:
+            if X_WC_start is not None:
+                if hold_at_start > 0:
+                    add(HoldSegment(t, t + hold_at_start, Phase.HOLD, 0, X=X_WC_start))
+                free(X_WC_start, X_pre, Phase.APPROACH, 0)
+                free(X_pre, X_start, Phase.DESCENT, 0)
+            elif hold_at_start > 0:
+                add(HoldSegment(t, t + hold_at_start, Phase.HOLD, 0, X=X_start))
+        else:
+            prev = segs[-1].pose(segs[-1].t1)  # retract pose above the previous course
+            X_high_prev = _X_above(prev, c.transfer_clearance - c.standoff)
+            X_high_next = _X_above(X_start, c.transfer_clearance)
+            free(prev, X_high_prev, Phase.RETRACT, i - 1)
+            free(X_high_prev, X_high_next, Phase.TRANSFER, i)
+            free(X_high_next, X_pre, Phase.DESCENT, i)
+            free(X_pre, X_start, Phase.DESCENT, i)
+        T = CourseSegment.duration_for(path.length, c.feed_rate, c.feed_ramp)
+        add(
+            CourseSegment(
+                t,
+                t + T,
+                Phase.COURSE,
+                i,
+                path=path,
+                feed_rate=c.feed_rate,
+                ramp=c.feed_ramp,
+                flip_yaw=flip,
+            )
+        )
+        X_end = segs[-1].pose(segs[-1].t1)
+        free(X_end, _X_above(X_end, c.standoff), Phase.RETRACT, i)
+    return CartesianReference(segs)
+
+
+class _Ik:
+    """Drake InverseKinematics for C's pose, reused across solves (only bounds and the
+    seed change), with joint limits shrunk by the margin."""
+
+    def __init__(
+        self, cell: CellHandles, margin: float, position_tolerance=1e-7, angle_tolerance=1e-6
+    ):
+        self.plant = cell.plant
+        self.frame_C = cell.contact_frame
+        self.lower, self.upper = joint_bounds(self.plant, margin)
+        self.position_tolerance = position_tolerance
+        self.angle_tolerance = angle_tolerance
+        self.context = self.plant.CreateDefaultContext()
+        self.solves = 0
+
+    def solve(self, X_WC: RigidTransform, seed: np.ndarray) -> tuple[np.ndarray, bool]:
+        ik = InverseKinematics(self.plant, self.context, with_joint_limits=False)
+        q = ik.q()
+        prog = ik.get_mutable_prog()
+        prog.AddBoundingBoxConstraint(self.lower, self.upper, q)
+        p = X_WC.translation()
+        tol = self.position_tolerance
+        ik.AddPositionConstraint(
+            self.frame_C, np.zeros(3), self.plant.world_frame(), p - tol, p + tol
+        )
+        ik.AddOrientationConstraint(
+            self.frame_C,
+            RotationMatrix(),
+            self.plant.world_frame(),
+            X_WC.rotation(),
+            self.angle_tolerance,
+        )
+        seed = np.clip(seed, self.lower, self.upper)
+        prog.AddQuadraticErrorCost(np.eye(len(seed)), seed, q)
+        prog.SetInitialGuess(q, seed)
+        result = Solve(prog)
+        self.solves += 1
+        return result.GetSolution(q), bool(result.is_success())
+
+    def distance_out_of_reach(self, X_WC: RigidTransform, seed: np.ndarray) -> float:
+        """How far (m) the closest pose with the same tool orientation is from X_WC."""
+        ik = InverseKinematics(self.plant, with_joint_limits=False)
+        q = ik.q()
+        prog = ik.get_mutable_prog()
+        prog.AddBoundingBoxConstraint(self.lower, self.upper, q)
+        ik.AddOrientationConstraint(
+            self.frame_C, RotationMatrix(), self.plant.world_frame(), X_WC.rotation(), 1e-3
+        )
+        ik.AddPositionCost(
+            self.frame_C, np.zeros(3), self.plant.world_frame(), X_WC.translation(), np.eye(3)
+        )
+        prog.SetInitialGuess(q, np.clip(seed, self.lower, self.upper))
+        # The relaxed problem has no hard position constraint: its best point is the answer
+        # whether or not the solver calls the orientation tolerance met.
+        result = Solve(prog)
+        p = self.fk(result.GetSolution(q)).translation()
+        return float(np.linalg.norm(p - X_WC.translation()))
+
+    def fk(self, q: np.ndarray) -> RigidTransform:
+        self.plant.SetPositions(self.context, q)
+        return self.plant.CalcRelativeTransform(
+            self.context, self.plant.world_frame(), self.frame_C
+        )
+
+
+def _describe_unreachable(ik: _Ik, seg: Segment, t: float, X: RigidTransform, seed) -> str:
+    p = X.translation()
+    dist = ik.distance_out_of_reach(X, seed)
+    where = f"at t = {t:.3f} s ({seg.phase.name.lower()})"
+    if isinstance(seg, CourseSegment):
+        # Name the course's own point nearest to the failing sample.
+        k = int(np.argmin(np.linalg.norm(seg.path.points_W - p, axis=1)))
+        s, _ = seg.arc_length(t)
+        where = f"course {seg.path.name}, point {k} (s = {float(s):.4f} m along the course)"
+        p = seg.path.points_W[k]
+    reach = (
+        f"{dist * 1e3:.1f} mm out of reach with the tool along the normal"
+        if dist > 1e-5
+        else "reachable only outside the joint limits (margin included) or on another branch"
+    )
+    return f"{where} at {np.round(p, 4).tolist()} m is not reachable: {reach}"
+
+
+def _knot_times(seg: Segment, config: TrajectoryConfig) -> np.ndarray:
+    spacing = (
+        config.knot_spacing_course if isinstance(seg, CourseSegment) else config.knot_spacing_free
+    )
+    n = max(2, int(np.ceil(seg.duration / spacing)) + 1)
+    times = np.linspace(seg.t0, seg.t1, n)
+    if isinstance(seg, CourseSegment):
+        # Denser knots inside the feed ramps, where ṡ changes fast.
+        r = min(seg.ramp, seg.duration / 2)
+        extra = np.concatenate([seg.t0 + np.linspace(0, r, 5), seg.t1 - np.linspace(0, r, 5)])
+        times = np.unique(np.concatenate([times, extra]))
+    return times
+
+
+def plan_joint_trajectory(
+    cell: CellHandles,
+    reference: CartesianReference,
+    q_start: np.ndarray,
+    config: TrajectoryConfig,
+) -> JointTrajectory:
+    """IK along the reference at knots, refined until FK(q_d) follows within tolerance."""
+    t_wall = time.perf_counter()
+    ik = _Ik(cell, config.joint_margin)
+    times: list[float] = []
+    qs: list[np.ndarray] = []
+    seed = np.asarray(q_start, dtype=float)
+    for seg in reference.segments:
+        for t in _knot_times(seg, config):
+            if times and t <= times[-1] + 1e-12:
+                continue
+            X = seg.pose(float(t))
+            q, ok = ik.solve(X, seed)
+            if not ok:
+                raise AfpInputError(_describe_unreachable(ik, seg, float(t), X, seed))
+            times.append(float(t))
+            qs.append(q)
+            seed = q
+    T = np.array(times)
+    Q = np.array(qs).T
+    refinements = 0
+    for _ in range(config.max_refinements):
+        q_d = _fit(T, Q)
+        mids = 0.5 * (T[:-1] + T[1:])
+        bad = []
+        for k, t in enumerate(mids):
+            X_ref = reference.pose(float(t))
+            err = np.linalg.norm(ik.fk(q_d.value(t).ravel()).translation() - X_ref.translation())
+            if err > config.fk_tolerance:
+                bad.append(k)
+        if not bad:
+            break
+        refinements += 1
+        new_t, new_q = [], []
+        for k in bad:
+            t = float(mids[k])
+            X = reference.pose(t)
+            q, ok = ik.solve(X, 0.5 * (Q[:, k] + Q[:, k + 1]))
+            if not ok:
+                raise AfpInputError(
+                    _describe_unreachable(ik, reference.segment_at(t), t, X, Q[:, k])
+                )
+            new_t.append(t)
+            new_q.append(q)
+        T = np.concatenate([T, new_t])
+        Q = np.concatenate([Q, np.array(new_q).T], axis=1)
+        order = np.argsort(T)
+        T, Q = T[order], Q[:, order]
+    q_d = _fit(T, Q)
+    return JointTrajectory(
+        q_d=q_d,
+        reference=reference,
+        knot_times=T,
+        knot_q=Q,
+        q_start=np.asarray(q_start, dtype=float),
+        stats={
+            "ik_solves": ik.solves,
+            "knots": len(T),
+            "refinements": refinements,
+            "wall_time_s": time.perf_counter() - t_wall,
+        },
+    )
+
+
+def _fit(T: np.ndarray, Q: np.ndarray) -> PiecewisePolynomial:
+    """C² cubic spline through the knots, at rest at both ends."""
+    zero = np.zeros((Q.shape[0], 1))
+    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(T, Q, zero, zero)
+
+
+def choose_flips(
+    cell: CellHandles, paths: list[CoursePath], q_seed: np.ndarray, margin: float
+) -> tuple[list[bool], np.ndarray]:
+    """Per course, the tool yaw (feed along +x_C or −x_C) reachable at its start nearest to
+    the running seed; returns the flips and the IK solution at the first course start."""
+    ik = _Ik(cell, margin)
+    flips, q_first = [], None
+    seed = np.asarray(q_seed, dtype=float)
+    for path in paths:
+        p0, n0, t0 = path.at(0.0)
+        options = []
+        for flip in (False, True):
+            X = RigidTransform(tool_rotation(n0, t0, flip), p0)
+            q, ok = ik.solve(X, seed)
+            if ok:
+                options.append((np.linalg.norm(q - seed), flip, q))
+        if not options:
+            X = RigidTransform(tool_rotation(n0, t0, False), p0)
+            dist = min(
+                ik.distance_out_of_reach(RigidTransform(tool_rotation(n0, t0, f), p0), seed)
+                for f in (False, True)
+            )
+            raise AfpInputError(
+                f"course {path.name}, point 0 at {np.round(p0, 4).tolist()} m is not reachable "
+                f"with the tool along the normal ({dist * 1e3:.1f} mm out of reach)"
+                if dist > 1e-5
+                else f"course {path.name}, point 0 at {np.round(X.translation(), 4).tolist()} m "
+                "is reachable only outside the joint limits (margin included)"
+            )
+        _, flip, q = min(options, key=lambda o: o[0])
+        flips.append(flip)
+        if q_first is None:
+            q_first = q
+        seed = q
+    return flips, q_first
+
+
+def order_courses(paths: list[CoursePath], alternate: bool) -> list[CoursePath]:
+    """Boustrophedon: each next course starts at its end nearest the previous end."""
+    if not alternate:
+        return list(paths)
+    out = [paths[0]]
+    for path in paths[1:]:
+        end = out[-1].at(out[-1].length)[0]
+        start, finish = path.at(0.0)[0], path.at(path.length)[0]
+        out.append(
+            path if np.linalg.norm(start - end) <= np.linalg.norm(finish - end) else path.reversed()
+        )
+    return out
+
+
+def initial_configuration(
+    cell: CellHandles, X_WC: RigidTransform, q_seed: np.ndarray, margin: float
+) -> np.ndarray:
+    """The robot configuration for an initial tool pose (same IK); clear error if none."""
+    q, ok = solve_tool_pose(cell.plant, cell.contact_frame, X_WC, q_seed, 1e-7, 1e-6, margin)
+    if not ok:
+        ik = _Ik(cell, margin)
+        dist = ik.distance_out_of_reach(X_WC, q_seed)
+        raise AfpInputError(
+            f"initial tool pose at {np.round(X_WC.translation(), 4).tolist()} m is not "
+            f"reachable ({dist * 1e3:.1f} mm out of reach with that orientation)"
+        )
+    return q
+
+
+def plan_afp_trajectory(
+    cell: CellHandles,
+    paths: list[CoursePath],
+    X_WC_start: RigidTransform | None,
+    config: TrajectoryConfig | None = None,
+    q_seed: np.ndarray | None = None,
+    hold_at_start: float = 0.0,
+) -> JointTrajectory:
+    """Courses → timed reference → q_d. With X_WC_start=None the reference starts on the
+    first course (the paper's scenario set-up); otherwise it plans a smooth approach."""
+    from afp_drake.cell_demo import Q_SEED_TOOL_DOWN
+
+    config = config or TrajectoryConfig()
+    config.validate()
+    if not paths:
+        raise AfpInputError("no courses to plan")
+    seed = Q_SEED_TOOL_DOWN if q_seed is None else np.asarray(q_seed, dtype=float)
+    if X_WC_start is not None:
+        seed = initial_configuration(cell, X_WC_start, seed, config.joint_margin)
+    ordered = order_courses(paths, config.alternate_directions)
+    flips, q_first = choose_flips(cell, ordered, seed, config.joint_margin)
+    reference = build_reference(ordered, flips, config, X_WC_start, hold_at_start)
+    q_start = seed if X_WC_start is not None else q_first
+    traj = plan_joint_trajectory(cell, reference, q_start, config)
+    traj.flips = flips
+    return traj

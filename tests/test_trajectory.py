@@ -1,0 +1,156 @@
+"""Desired trajectories: IK along courses with the tool normal to the surface (issue 4)."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import DiagramBuilder
+
+from afp_drake.cell import CellConfig, add_afp_cell
+from afp_drake.errors import AfpInputError
+from afp_drake.reference import CoursePath, CourseSegment, Phase, quintic
+from afp_drake.trajectory import TrajectoryConfig, plan_afp_trajectory
+
+# Analytic fixture: a cylinder of radius R with its axis along y; courses run around it
+# (chordwise, like the blade's), one tow width apart.
+R_CYL = 0.30
+AXIS_X, AXIS_Z = 0.38, -0.10
+FEED = 0.01
+
+
+def cylinder_course(y: float, th0=0.30, th1=-0.30, n=60) -> CoursePath:
+    th = np.linspace(th0, th1, n)
+    p = np.c_[AXIS_X + R_CYL * np.sin(th), np.full(n, y), AXIS_Z + R_CYL * np.cos(th)]
+    normals = np.c_[np.sin(th), np.zeros(n), np.cos(th)]
+    return CoursePath(p, normals, f"y{y * 1e3:+.0f}mm")
+
+
+def cylinder_normal(p):
+    d = np.array([p[0] - AXIS_X, 0.0, p[2] - AXIS_Z])
+    return d / np.linalg.norm(d)
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return add_afp_cell(DiagramBuilder(), CellConfig())
+
+
+@pytest.fixture(scope="module")
+def planned(cell):
+    """Two courses with approach, transfer and retract."""
+    X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
+    paths = [cylinder_course(0.0), cylinder_course(0.010)]
+    return plan_afp_trajectory(cell, paths, X_WC0, TrajectoryConfig(feed_rate=FEED))
+
+
+def _fk(cell, context, q):
+    cell.plant.SetPositions(context, q)
+    return cell.plant.CalcRelativeTransform(context, cell.plant.world_frame(), cell.contact_frame)
+
+
+def test_fk_of_q_d_reproduces_reference_at_1khz(cell, planned):
+    context = cell.plant.CreateDefaultContext()
+    ref = planned.reference
+    times = np.arange(0.0, planned.end_time, 1e-3)
+    Q = planned.q_d.vector_values(times)
+    worst_p = worst_axis = 0.0
+    for k, t in enumerate(times):
+        X = _fk(cell, context, Q[:, k])
+        X_ref = ref.pose(t)
+        worst_p = max(worst_p, np.linalg.norm(X.translation() - X_ref.translation()))
+        if ref.phase(t) == Phase.COURSE:
+            # tool axis (z_C) against the analytic inward normal at the actual point
+            n = cylinder_normal(X.translation())
+            cos = np.clip(-X.rotation().matrix()[:, 2] @ n, -1, 1)
+            worst_axis = max(worst_axis, np.degrees(np.arccos(cos)))
+    assert worst_p < 0.05e-3, f"contact point off the reference by {worst_p * 1e3:.4f} mm"
+    assert worst_axis < 0.2, f"tool axis off the normal by {worst_axis:.3f}°"
+
+
+def test_speed_along_course_is_feed_rate(cell, planned):
+    context = cell.plant.CreateDefaultContext()
+    for seg in planned.reference.course_segments():
+        # the steady part, between the feed ramps
+        times = np.arange(seg.t0 + seg.ramp + 0.01, seg.t1 - seg.ramp - 0.01, 1e-3)
+        Q = planned.q_d.vector_values(times)
+        p = np.array([_fk(cell, context, Q[:, k]).translation() for k in range(len(times))])
+        speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / 1e-3
+        assert_allclose(speed, FEED, rtol=0.01)
+
+
+def test_joint_limits_margin_and_no_branch_flips(cell, planned):
+    times = np.arange(0.0, planned.end_time, 1e-3)
+    Q = planned.q_d.vector_values(times)
+    lower = cell.plant.GetPositionLowerLimits()
+    upper = cell.plant.GetPositionUpperLimits()
+    margin = TrajectoryConfig().joint_margin
+    assert (Q >= lower[:, None] + margin - 1e-6).all()
+    assert (Q <= upper[:, None] - margin + 1e-6).all()
+    # A branch flip would move some joint by a large step between 1 ms samples.
+    assert np.abs(np.diff(Q, axis=1)).max() < 2e-3
+    v = planned.v_d.vector_values(times)
+    assert np.abs(v).max() < 1.257, "within the drives' 72°/s"
+
+
+def test_q_d_and_v_d_continuous_at_knots(planned):
+    eps = 1e-9
+    for t in planned.knot_times[1:-1]:
+        assert_allclose(planned.q_d.value(t - eps), planned.q_d.value(t + eps), atol=1e-8)
+        assert_allclose(planned.v_d.value(t - eps), planned.v_d.value(t + eps), atol=1e-6)
+    # at rest at both ends
+    assert_allclose(planned.v_d.value(0.0), 0.0, atol=1e-12)
+    assert_allclose(planned.v_d.value(planned.end_time), 0.0, atol=1e-12)
+
+
+def test_free_motion_keeps_clear_of_the_part(cell, planned):
+    """Away from the courses the contact point stays above the surface (no collision)."""
+    ref = planned.reference
+    for t in np.arange(0.0, planned.end_time, 0.01):
+        if ref.phase(t) in (Phase.APPROACH, Phase.TRANSFER):
+            p = ref.pose(t).translation()
+            clearance = np.hypot(p[0] - AXIS_X, p[2] - AXIS_Z) - R_CYL
+            assert clearance > 0.9 * TrajectoryConfig().standoff
+
+
+def test_sequence_alternates_directions(planned):
+    segs = planned.reference.course_segments()
+    end_first = segs[0].path.at(segs[0].path.length)[0]
+    start_second = segs[1].path.at(0.0)[0]
+    assert np.linalg.norm(end_first - start_second) < 0.011
+
+
+def test_feed_ramp_profile():
+    """s(t) ramps from rest with a quintic smooth-step velocity and covers the course."""
+    path = cylinder_course(0.0)
+    T = CourseSegment.duration_for(path.length, FEED, 0.3)
+    seg = CourseSegment(0.0, T, Phase.COURSE, 0, path=path, feed_rate=FEED, ramp=0.3)
+    s, sdot = seg.arc_length(np.array([0.0, 0.15, 0.3, T / 2, T - 0.15, T]))
+    assert_allclose(s[[0, -1]], [0.0, path.length], atol=1e-12)
+    assert_allclose(sdot, FEED * np.array([0, quintic(0.5)[0], 1, 1, quintic(0.5)[0], 0]))
+
+
+def test_unreachable_course_point_is_named(cell):
+    far = cylinder_course(0.0, th0=0.30, th1=-1.2, n=80)  # runs far past the arm's reach
+    far.name = "T99"
+    with pytest.raises(AfpInputError) as err:
+        plan_afp_trajectory(cell, [far], None, TrajectoryConfig())
+    msg = str(err.value)
+    assert "course T99, point" in msg
+    assert "mm out of reach" in msg or "joint limits" in msg
+    # the named point is one of the course's own points, and its position is printed
+    k = int(msg.split("point ")[1].split(" ")[0])
+    assert 0 <= k < len(far.points_W)
+    assert str(np.round(far.points_W[k], 4).tolist()) in msg
+
+
+def test_unreachable_initial_pose_is_named(cell):
+    X_far = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [1.5, 0.0, 0.3])
+    with pytest.raises(
+        AfpInputError, match=r"initial tool pose at \[1\.5, 0\.0, 0\.3\] m .*mm out of reach"
+    ):
+        plan_afp_trajectory(cell, [cylinder_course(0.0)], X_far, TrajectoryConfig())
+
+
+def test_bad_trajectory_config_is_named(cell):
+    with pytest.raises(AfpInputError, match="trajectory.feed_rate"):
+        plan_afp_trajectory(cell, [cylinder_course(0.0)], None, TrajectoryConfig(feed_rate=-1))
