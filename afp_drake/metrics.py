@@ -1,0 +1,116 @@
+"""What a run is judged by (SPEC §6): path RMSE (paper eq. 60), force error, tool
+orientation, settling, saturation and contact losses — from the logged signals.
+
+All functions take plain arrays (samples along axis 0), so they work on `log.npz` files
+as well as on a live run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def rmse_xyz(p: np.ndarray, p_d: np.ndarray) -> float:
+    """sqrt(1/n Σ [(x−x̂)² + (y−ŷ)² + (z−ẑ)²]) (paper eq. 60), m."""
+    if len(p) == 0:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.sum((p - p_d) ** 2, axis=1))))
+
+
+def rmse_axis(p: np.ndarray, p_d: np.ndarray) -> np.ndarray:
+    """Per-axis RMS error (x, y, z), m."""
+    if len(p) == 0:
+        return np.full(3, np.nan)
+    return np.sqrt(np.mean((p - p_d) ** 2, axis=0))
+
+
+def deviation_angle_deg(tool_axis_W: np.ndarray, normal_W: np.ndarray) -> np.ndarray:
+    """φ: angle between the tool axis and the tangent plane, degrees (90° = normal).
+
+    tool_axis_W points into the part (z_C); normal_W points out of it.
+    """
+    a = tool_axis_W / np.linalg.norm(tool_axis_W, axis=1, keepdims=True)
+    n = normal_W / np.linalg.norm(normal_W, axis=1, keepdims=True)
+    # angle to the plane = 90° − angle to the (inward) normal
+    cos_to_normal = np.clip(np.sum(-a * n, axis=1), -1.0, 1.0)
+    return 90.0 - np.degrees(np.arccos(cos_to_normal))
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> float:
+    """Time after which |err| stays within `band` for the rest of the window (s from t[0])."""
+    outside = np.flatnonzero(err > band)
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] == len(err) - 1:
+        return float("nan")  # never settled
+    return float(t[outside[-1] + 1] - t[0])
+
+
+def count_rising(flags: np.ndarray) -> int:
+    """Number of False→True transitions."""
+    f = np.asarray(flags, dtype=bool)
+    return int(np.count_nonzero(f[1:] & ~f[:-1]))
+
+
+@dataclass
+class RunSignals:
+    """The logged signals metrics need (n samples)."""
+
+    t: np.ndarray  # (n,)
+    p_contact: np.ndarray  # (n, 3) actual contact point, m
+    p_desired: np.ndarray  # (n, 3) desired contact point on the course, m
+    on_course: np.ndarray  # (n,) bool: the reference is on a course (contact phase)
+    in_contact: np.ndarray  # (n,) bool: contact state says in contact
+    f_normal: np.ndarray  # (n,) N
+    f_desired: float  # N
+    tool_axis: np.ndarray  # (n, 3) z_C in world
+    normal: np.ndarray  # (n, 3) desired surface normal (out of the part)
+    saturated: np.ndarray  # (n,) joints saturated this step
+    nn_diverged: np.ndarray  # (n,) any NN channel diverged
+
+
+def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float = 2.5e-4) -> dict:
+    """The summary fields of SPEC §7 (except timing, added by the caller).
+
+    Contact phase (the headline, SPEC §6 Decision): from the first contact during a
+    course to the end of the courses.  Settling: the time after which the position error
+    stays within max(2 % of the initial error, 0.25 mm).
+    """
+    n = len(s.t)
+    on = np.asarray(s.on_course, dtype=bool)
+    contact = np.asarray(s.in_contact, dtype=bool)
+    first = np.flatnonzero(on & contact)
+    phase = np.zeros(n, dtype=bool)
+    if len(first):
+        last_on = np.flatnonzero(on)[-1]
+        phase[first[0] : last_on + 1] = True
+        phase &= on
+    err = np.linalg.norm(s.p_contact - s.p_desired, axis=1)
+    f_err = s.f_normal - s.f_desired
+    phi = deviation_angle_deg(s.tool_axis, s.normal)
+    finite = all(
+        np.isfinite(a).all() for a in (s.p_contact, s.p_desired, s.f_normal, s.tool_axis, s.normal)
+    )
+    out = {
+        "rmse_xyz_m": rmse_xyz(s.p_contact[phase], s.p_desired[phase]),
+        "rmse_axis_m": rmse_axis(s.p_contact[phase], s.p_desired[phase]).tolist(),
+        "rmse_xyz_all_m": rmse_xyz(s.p_contact, s.p_desired),
+        "force_rmse_n": float(np.sqrt(np.mean(f_err[phase] ** 2))) if phase.any() else np.nan,
+        "force_mean_n": float(np.mean(s.f_normal[phase])) if phase.any() else np.nan,
+        "force_overshoot_n": float(np.max(f_err[phase])) if phase.any() else np.nan,
+        "phi_rms_deg": float(np.sqrt(np.mean((phi[phase] - 90.0) ** 2))) if phase.any() else np.nan,
+        "settling_time_s": settling_time(s.t, err, max(settle_fraction * err[0], settle_floor)),
+        "torque_saturation_steps": int(np.count_nonzero(np.asarray(s.saturated) > 0)),
+        # in the contact phase, each time contact is lost
+        "contact_losses": count_rising(phase & ~contact),
+        "nn_diverged": bool(np.any(s.nn_diverged)),
+        "contact_phase_s": float(np.count_nonzero(phase) * (s.t[1] - s.t[0])) if n > 1 else 0.0,
+        "first_contact_s": float(s.t[first[0]]) if len(first) else np.nan,
+        "initial_error_m": float(err[0]) if n else np.nan,
+        "all_finite": bool(finite),
+    }
+    out["force_rmse_pct"] = 100.0 * out["force_rmse_n"] / s.f_desired
+    out["force_overshoot_pct"] = 100.0 * out["force_overshoot_n"] / s.f_desired
+    return out

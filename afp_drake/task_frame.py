@@ -1,0 +1,127 @@
+"""The desired task frame along the reference, and the contact-frame kinematics the
+task-space selection needs (SPEC §3 "task" mode).
+
+Task frame T (from the reference): x = feed direction, y = roller axle, z = tool axis
+into the part (the inward surface normal on a course). The force branch acts along z_T.
+
+* `desired_task_frame_source(reference)`: a C++ `TrajectorySource` sampled at 1 ms with
+  [p_WC_desired (3), normal_W (3, out of the part), R_WT (9, row-major), phase (1),
+  course_index (1)]; `TASK_FRAME_SLICES` names the pieces.
+* `ContactKinematics`: from the plant state and R_WT, the contact-frame Jacobian J_C
+  expressed in T with rows [v_x, v_y, v_z, ω_x, ω_y, ω_z] (translation first, the order
+  S_task uses), the contact frame position p_WC and the tool axis z_C.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from afp_drake.reference import CartesianReference, Phase
+
+TASK_FRAME_SIZE = 17
+TASK_FRAME_SLICES = {
+    "p_WC_desired": slice(0, 3),
+    "normal_W": slice(3, 6),
+    "R_WT": slice(6, 15),
+    "phase": slice(15, 16),
+    "course_index": slice(16, 17),
+}
+
+
+def sample_reference(
+    reference: CartesianReference, dt: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray]:
+    """The reference at times 0, dt, …, end: (times, values 17 × n)."""
+    times = np.arange(0.0, reference.end_time + 0.5 * dt, dt)
+    values = np.zeros((TASK_FRAME_SIZE, len(times)))
+    for k, t in enumerate(times):
+        seg = reference.segment_at(float(t))
+        X = seg.pose(float(min(max(t, reference.start_time), reference.end_time)))
+        R = X.rotation().matrix()
+        values[0:3, k] = X.translation()
+        values[3:6, k] = -R[:, 2]
+        values[6:15, k] = R.ravel()
+        values[15, k] = float(seg.phase)
+        values[16, k] = float(seg.course_index)
+    return times, values
+
+
+def desired_task_frame_source(
+    reference: CartesianReference, dt: float = 1e-3
+) -> tuple[TrajectorySource, np.ndarray, np.ndarray]:
+    """A zero-order-hold source of the sampled reference (held after its end)."""
+    times, values = sample_reference(reference, dt)
+    traj = PiecewisePolynomial.ZeroOrderHold(times, values)
+    return TrajectorySource(traj), times, values
+
+
+def on_course(phase: np.ndarray) -> np.ndarray:
+    return np.asarray(phase).round().astype(int) == int(Phase.COURSE)
+
+
+class ContactKinematics(LeafSystem):
+    """Contact-frame kinematics at the measured configuration.
+
+    Inputs:
+        state (2n): plant state [q; v].
+        R_WT (9): task frame orientation, row-major.
+    Outputs:
+        J_C (36): 6 × n Jacobian of C's spatial velocity (about C's origin), expressed in
+            T, rows [v_x, v_y, v_z, ω_x, ω_y, ω_z], row-major.
+        p_WC (3): contact frame position, m.
+        z_WC (3): tool axis (C's z) in world.
+    Computed once per context change (a cache entry shared by the three outputs).
+    """
+
+    def __init__(self, plant: MultibodyPlant, frame_C: Frame):
+        super().__init__()
+        self._plant = plant
+        self._frame_C = frame_C
+        self._plant_context = plant.CreateDefaultContext()
+        self._n = plant.num_positions()
+        self._state_port = self.DeclareVectorInputPort("state", 2 * self._n)
+        self._R_port = self.DeclareVectorInputPort("R_WT", 9)
+        self._cache = self.DeclareCacheEntry(
+            "kinematics",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(36 + 6)), calc=self._calc_cache
+            ),
+            {self.all_input_ports_ticket()},
+        )
+        self.DeclareVectorOutputPort("J_C", 36, self._calc_J)
+        self.DeclareVectorOutputPort("p_WC", 3, self._calc_p)
+        self.DeclareVectorOutputPort("z_WC", 3, self._calc_z)
+
+    def _calc_cache(self, context: Context, value: AbstractValue) -> None:
+        x = self._state_port.Eval(context)
+        plant, pc = self._plant, self._plant_context
+        plant.SetPositions(pc, x[: self._n])
+        W = plant.world_frame()
+        J_W = plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, self._frame_C, np.zeros(3), W, W
+        )  # rows [ω; v] in world
+        R_WT = np.asarray(self._R_port.Eval(context)).reshape(3, 3)
+        R_TW = R_WT.T
+        J_T = np.empty((6, self._n))
+        J_T[:3] = R_TW @ J_W[3:]
+        J_T[3:] = R_TW @ J_W[:3]
+        X_WC = plant.CalcRelativeTransform(pc, W, self._frame_C)
+        out = value.get_mutable_value()
+        out[:36] = J_T.ravel()
+        out[36:39] = X_WC.translation()
+        out[39:42] = X_WC.rotation().matrix()[:, 2]
+
+    def _calc_J(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._cache.Eval(context)[:36])
+
+    def _calc_p(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._cache.Eval(context)[36:39])
+
+    def _calc_z(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._cache.Eval(context)[39:42])
