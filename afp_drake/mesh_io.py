@@ -28,6 +28,9 @@ MM_EXTENT_THRESHOLD = 20.0
 UNITS = ("auto", "m", "mm")
 _SCALE = {"m": 1.0, "mm": 1e-3}
 
+#: One binary STL facet: normal, three corners (float32, little-endian), attribute bytes.
+_STL_RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
+
 
 @dataclass
 class PartMesh:
@@ -80,6 +83,8 @@ def _read_stl(path: Path) -> trimesh.Trimesh:
                 f"triangles ({84 + 50 * n_declared} bytes) but the file has {len(data)} bytes "
                 f"({n_held:g} triangles)"
             )
+        if is_binary_size:
+            return _parse_binary_stl(data)
         file_type = "stl"
     else:
         file_type = suffix[1:]
@@ -97,14 +102,42 @@ def _read_stl(path: Path) -> trimesh.Trimesh:
     return loaded
 
 
-def load_part_mesh(path: str | Path, units: str = "auto", repair: bool = True) -> PartMesh:
+def _parse_binary_stl(data: bytes) -> trimesh.Trimesh:
+    """Parses a size-checked binary STL with numpy and merges bit-identical corners.
+
+    STL stores every triangle's corners separately; shared corners are exact copies, so
+    merging them by their float32 bits is exact and fast (trimesh's general loader and
+    its tolerance-based merge take about 0.2 s on the 65k-triangle blade, this 20 ms).
+    """
+    n = struct.unpack("<I", data[80:84])[0]
+    records = np.frombuffer(data, dtype=_STL_RECORD, count=n, offset=84)
+    corners = np.ascontiguousarray(records["vertices"].reshape(-1, 3))
+    bits = corners.view(np.uint32).astype(np.uint64)
+    key_xy = (bits[:, 0] << np.uint64(32)) | bits[:, 1]
+    order = np.lexsort((bits[:, 2], key_xy))
+    sorted_xy, sorted_z = key_xy[order], bits[order, 2]
+    new = np.r_[True, (sorted_xy[1:] != sorted_xy[:-1]) | (sorted_z[1:] != sorted_z[:-1])]
+    inverse = np.empty(len(corners), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    vertices = corners[order[new]].astype(np.float64)
+    return trimesh.Trimesh(vertices=vertices, faces=inverse.reshape(-1, 3), process=False)
+
+
+def load_part_mesh(
+    path: str | Path,
+    units: str = "auto",
+    repair: bool = True,
+    facing: np.ndarray | None = None,
+) -> PartMesh:
     """Loads and validates a part mesh; returns it in metres.
 
     Args:
         path: STL file (binary or ASCII; .obj/.ply/.off also accepted).
         units: "auto" (millimetres if the largest extent exceeds 20), "m" or "mm".
-        repair: merge duplicate vertices, drop duplicate and degenerate faces, and make
-            the winding consistent with outward normals (each repair is reported).
+        repair: merge duplicate vertices, drop duplicate and degenerate faces, make the
+            winding consistent and closed pieces outward (each repair is reported).
+        facing: optional unit vector towards the tool; open pieces (skins with a
+            boundary, which have no outside) are turned to face it (see `orient_faces`).
 
     Raises:
         AfpInputError: missing/empty/corrupt file, zero faces, non-finite vertices, or
@@ -125,6 +158,8 @@ def load_part_mesh(path: str | Path, units: str = "auto", repair: bool = True) -
             f"(NaN or Inf; first at vertex {first}: {vertices[first].tolist()})"
         )
     report: dict = {"file": str(path), "faces_in_file": int(len(mesh.faces))}
+    # STL repeats every shared corner; other formats index shared vertices.
+    n_corners = 3 * len(mesh.faces) if path.suffix.lower() == ".stl" else len(mesh.vertices)
 
     extent = float(np.max(mesh.extents))
     if extent <= 0.0:
@@ -144,18 +179,25 @@ def load_part_mesh(path: str | Path, units: str = "auto", repair: bool = True) -
         mesh.apply_scale(_SCALE[units_used])
 
     if repair:
-        report.update(_repair(mesh))
+        try:
+            report.update(_repair(mesh, facing, n_corners))
+        except AfpInputError as e:
+            raise AfpInputError(f"{path}: {e}") from None
     report["faces"] = int(len(mesh.faces))
-    report["watertight"] = bool(mesh.is_watertight)
+    if "watertight" not in report:
+        report["watertight"] = bool(mesh.is_watertight)
     return PartMesh(mesh=mesh, path=path, units=units_used, report=report)
 
 
-def _repair(mesh: trimesh.Trimesh) -> dict:
-    """In-place repairs; returns what each one changed."""
+def _repair(mesh: trimesh.Trimesh, facing: np.ndarray | None, n_corners: int) -> dict:
+    """In-place repairs; returns what each one changed.
+
+    `n_corners` is how many vertices the file held before any merging (3 per STL facet),
+    so `merged_vertices` counts the STL reader's exact merge too.
+    """
     out: dict = {}
-    n_v = len(mesh.vertices)
-    mesh.merge_vertices()
-    out["merged_vertices"] = int(n_v - len(mesh.vertices))
+    mesh.merge_vertices()  # also merges corners that differ by less than 1e-8
+    out["merged_vertices"] = int(n_corners - len(mesh.vertices))
 
     n_f = len(mesh.faces)
     mesh.update_faces(mesh.unique_faces())
@@ -167,14 +209,146 @@ def _repair(mesh: trimesh.Trimesh) -> dict:
     mesh.remove_unreferenced_vertices()
     if len(mesh.faces) == 0:
         raise AfpInputError("mesh has no non-degenerate faces after repair")
-
-    # Winding: make it consistent per connected piece, then outward for closed pieces.
-    before = mesh.face_normals.copy()
-    trimesh.repair.fix_normals(mesh, multibody=True)
-    after = mesh.face_normals
-    flipped = int(np.count_nonzero(np.einsum("ij,ij->i", before, after) < 0))
-    out["flipped_faces"] = flipped
+    out.update(orient_faces(mesh, facing))
     return out
+
+
+@dataclass
+class _EdgeUse:
+    """The faces' directed edges grouped by undirected edge.
+
+    `directed[i]` is edge i % 3 of face i // 3; `order` sorts the directed edges by
+    undirected edge, `starts` marks where each undirected edge's run begins and `counts`
+    how many faces use it (1 = boundary, 2 = manifold, > 2 = non-manifold).
+    """
+
+    directed: np.ndarray
+    order: np.ndarray
+    starts: np.ndarray
+    counts: np.ndarray
+
+    @classmethod
+    def of(cls, faces: np.ndarray, n_vertices: int) -> _EdgeUse:
+        directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2).astype(np.int64)
+        key = directed.min(axis=1) * n_vertices + directed.max(axis=1)
+        order = np.argsort(key, kind="stable")
+        sorted_key = key[order]
+        starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
+        counts = np.diff(np.r_[starts, len(sorted_key)])
+        return cls(directed, order, starts, counts)
+
+    def manifold_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two directed uses (indices into `directed`) of every 2-face edge."""
+        first = self.starts[self.counts == 2]
+        return self.order[first], self.order[first + 1]
+
+    def unlike(self, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
+        """True where two faces run their shared edge the same way (wound unlike)."""
+        return self.directed[e1, 0] == self.directed[e2, 0]
+
+    def faces_on_open_edges(self, n_faces: int) -> np.ndarray:
+        """Mask of faces with a boundary or non-manifold edge."""
+        mask = np.zeros(n_faces, dtype=bool)
+        mask[self.order[np.repeat(self.counts != 2, self.counts)] // 3] = True
+        return mask
+
+
+def orient_faces(mesh: trimesh.Trimesh, facing: np.ndarray | None = None) -> dict:
+    """Makes the winding consistent within each connected piece, then orients each piece.
+
+    Closed pieces are turned outward (positive enclosed volume). An open piece (a skin
+    with a boundary) has no inside, so trimesh's volume test says nothing about it; if
+    `facing` is given, an open piece is turned so that its area-weighted mean normal
+    points along `facing` (for tool paths: towards the tool), otherwise it is left as
+    wound. Vectorised (a breadth-first spanning forest of the face graph and pointer
+    jumping for the flip parity), so a 1M-triangle mesh takes well under a second; it
+    also needs no networkx, which trimesh's `fix_winding` imports.
+
+    Returns:
+        counts for the report: faces flipped for consistency, closed pieces inverted, open
+        pieces turned towards `facing`, edges still run alike by both faces
+        (non-orientable pieces), non-manifold and boundary edges, and whether the result
+        is watertight (every edge shared by two consistently wound faces).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    faces = np.asarray(mesh.faces, dtype=np.int64).copy()
+    n_f = len(faces)
+    edges = _EdgeUse.of(faces, len(mesh.vertices))
+    e1, e2 = edges.manifold_pairs()
+    f1, f2 = e1 // 3, e2 // 3
+    # Two faces are wound alike when they run their shared edge in opposite directions.
+    unlike = edges.unlike(e1, e2)
+    graph = coo_matrix((np.ones(len(f1)), (f1, f2)), shape=(n_f, n_f)).tocsr()
+    n_pieces, piece = connected_components(graph, directed=False)
+
+    flip = np.zeros(n_f, dtype=bool)
+    if unlike.any():
+        # Spanning forest: one BFS from a virtual node joined to one face of each piece.
+        roots = np.unique(piece, return_index=True)[1]
+        virtual = n_f
+        rows = np.r_[f1, np.full(len(roots), virtual)]
+        cols = np.r_[f2, roots]
+        forest = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_f + 1, n_f + 1))
+        _, pred = breadth_first_order(forest.tocsr(), virtual, directed=False)
+        parent = pred[:n_f].astype(np.int64)
+        parent[roots] = roots
+        # Parity of each tree edge (face, parent): look the pair up among the shared edges.
+        pair_key = np.minimum(f1, f2) * n_f + np.maximum(f1, f2)
+        order = np.argsort(pair_key)
+        query = np.minimum(np.arange(n_f), parent) * n_f + np.maximum(np.arange(n_f), parent)
+        pos = np.clip(np.searchsorted(pair_key[order], query), 0, len(order) - 1)
+        parity = unlike[order[pos]] & (parent != np.arange(n_f))
+        # Pointer jumping: parity to the root = XOR of the tree-edge parities on the way.
+        while True:
+            parity = parity ^ parity[parent]
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+        flip = parity.copy()
+        faces[flip] = faces[flip][:, ::-1]
+    winding_flips = int(flip.sum())
+
+    # Per piece: closed (every edge used twice)? Signed volume and mean normal.
+    tri = np.asarray(mesh.vertices)[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    volume = np.bincount(piece, np.einsum("ij,ij->i", tri[:, 0], cross), n_pieces) / 6.0
+    is_open = np.bincount(piece, edges.faces_on_open_edges(n_f), n_pieces) > 0
+    turn = ~is_open & (volume < 0.0)
+    n_inverted = int(turn.sum())
+    n_turned_open = 0
+    if facing is not None:
+        area_normal = np.stack(
+            [np.bincount(piece, cross[:, k], n_pieces) for k in range(3)], axis=1
+        )
+        away = is_open & (area_normal @ np.asarray(facing, dtype=float) < 0.0)
+        n_turned_open = int(away.sum())
+        turn |= away
+    turn_face = turn[piece]
+    faces[turn_face] = faces[turn_face][:, ::-1]
+    flip ^= turn_face
+
+    # What is left: edges run the same way by both faces (a Moebius-like piece).
+    if flip.any():
+        after = _EdgeUse.of(faces, len(mesh.vertices))
+        still_unlike = int(np.count_nonzero(after.unlike(*after.manifold_pairs())))
+        mesh.faces = faces
+    else:
+        still_unlike = int(np.count_nonzero(unlike))
+    return {
+        "flipped_faces": int(flip.sum()),
+        "winding_fixed_faces": winding_flips,
+        "pieces": int(n_pieces),
+        "open_pieces": int(is_open.sum()),
+        "inverted_closed_pieces": n_inverted,
+        "open_pieces_turned_to_face_tool": n_turned_open,
+        "inconsistent_edges_left": still_unlike,
+        "nonmanifold_edges": int(np.count_nonzero(edges.counts > 2)),
+        "boundary_edges": int(np.count_nonzero(edges.counts == 1)),
+        "watertight": bool(np.all(edges.counts == 2) and still_unlike == 0),
+    }
 
 
 def obj_for_drake(part: PartMesh, cache_dir: str | Path | None = None) -> Path:
@@ -196,3 +370,32 @@ def obj_for_drake(part: PartMesh, cache_dir: str | Path | None = None) -> Path:
         tmp.write_text(trimesh.exchange.obj.export_obj(part.mesh, include_normals=False))
         tmp.replace(out)
     return out
+
+
+def write_binary_stl(
+    path: str | Path, vertices: np.ndarray, faces: np.ndarray, header: str = ""
+) -> Path:
+    """Writes a binary STL (float32, the file's units are the caller's: metres here).
+
+    Deterministic: the 80-byte header is `header` padded with spaces (no timestamp), and
+    the facet normals are computed from the float32 corners, so equal input gives equal
+    bytes. Returns the path.
+    """
+    path = Path(path)
+    text = header.encode("ascii", "replace")[:80]
+    if text[:5].lower() == b"solid":
+        # A binary file starting with "solid" is mistaken for ASCII by some readers.
+        text = (b"binary " + text)[:80]
+    tris = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+    records = np.zeros(len(tris), dtype=_STL_RECORD)
+    records["vertices"] = tris
+    corners = records["vertices"].astype(np.float64)
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    records["normal"] = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("wb") as f:
+        f.write(text.ljust(80, b" "))
+        f.write(struct.pack("<I", len(records)))
+        f.write(records.tobytes())
+    return path
