@@ -14,7 +14,10 @@ import sys
 from afp_drake.errors import AfpInputError
 
 # Modules that contribute sub-commands, in the order `--help` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("afp_drake.blade",)
+COMMAND_MODULES: tuple[str, ...] = (
+    "afp_drake.blade",
+    "afp_drake.toolpaths",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

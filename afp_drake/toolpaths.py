@@ -1,0 +1,456 @@
+"""AFP tool paths from any STL: `plan_courses` and the `afp-drake paths` command.
+
+Pipeline (SPEC §4, toolpath-notes): load and repair the mesh (`mesh_io`), pick the layup
+skin, the faces whose normal is within `max_tilt_deg` of the direction towards the tool;
+cut it with planes one tow width apart across `direction` (`slicing`); fit and resample
+each cut (`course_fit`); measure the spacing of neighbouring courses (`course_quality`);
+write `Tnn.txt` and `paths.json` (`toolpath_io`). `method="vertices"` replaces the cut and
+fit by the paper's vertex grouping (`vertex_rows`), kept for comparison.
+
+Every repair and every decision that changes the result (units, merged duplicates, flipped
+normals, strips split by holes, pieces dropped, inset end planes, N_max reached) is in
+the summary that becomes paths.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from afp_drake import surface_normals
+from afp_drake.course_fit import fit_polyline, quality_of_points
+from afp_drake.course_quality import spacing_between
+from afp_drake.errors import AfpInputError
+from afp_drake.mesh_io import UNITS, PartMesh, load_part_mesh
+from afp_drake.slicing import plane_offsets, slice_skin
+from afp_drake.toolpath_io import Course, course_name, write_paths
+from afp_drake.vertex_rows import vertex_row_courses
+
+METHODS = ("slice", "vertices")
+
+#: More planes than this means the units are wrong (a 0.4 m part in mm has 40,001).
+MAX_PLANES = 5000
+
+
+@dataclass(frozen=True)
+class ToolpathParams:
+    """How courses are laid out and sampled (lengths in metres, angles in degrees).
+
+    Attributes:
+        spacing: tow width: distance between cutting planes, and the width used for the
+            gap/overlap report.
+        n_max: every course gets N_i < n_max points (paper §4.2).
+        method: "slice" (any mesh) or "vertices" (paper Appendix A, for comparison).
+        direction: slicing direction in the part frame (courses run across it).
+        approach: direction in which the tool moves towards the part; the layup skin
+            faces the opposite way.
+        max_tilt_deg: faces whose normal is further than this from -approach are not
+            laid (over the blade's nose the normal tilts to 90°).
+        max_step: largest distance between course points.
+        max_normal_turn_deg: largest turn of the normal between course points.
+        knot_spacing, max_knot_spacing: cut points are thinned to spline knots at
+            least `knot_spacing` apart, and up to `max_knot_spacing` apart where the
+            normal turns by less than `knot_turn_deg` between knots.
+        end_inset: end planes closer than this to the part's ends are moved inside.
+        min_length: cut pieces shorter than this are dropped (and reported).
+        crease_deg: faces at a vertex further apart than this are not smoothed together.
+    """
+
+    spacing: float = 0.010
+    n_max: int = 100
+    method: str = "slice"
+    direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    approach: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    max_tilt_deg: float = 60.0
+    max_step: float = 0.005
+    max_normal_turn_deg: float = 5.0
+    knot_spacing: float = 0.001
+    max_knot_spacing: float = 0.004
+    knot_turn_deg: float = 3.0
+    end_inset: float = 1e-4
+    min_length: float = 0.02
+    crease_deg: float = surface_normals.DEFAULT_CREASE_DEG
+
+    def validate(self) -> None:
+        """Raises AfpInputError naming the first parameter that cannot be used."""
+        positive = (
+            "spacing",
+            "max_step",
+            "max_normal_turn_deg",
+            "knot_spacing",
+            "max_knot_spacing",
+            "knot_turn_deg",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise AfpInputError(f"{name} = {getattr(self, name)} must be > 0")
+        if self.max_knot_spacing < self.knot_spacing:
+            raise AfpInputError("max_knot_spacing must be at least knot_spacing")
+        if self.method not in METHODS:
+            raise AfpInputError(f"method {self.method!r} is not one of {', '.join(METHODS)}")
+        if self.n_max < 3:
+            raise AfpInputError(f"n_max = {self.n_max} must be at least 3")
+        if not 0.0 < self.max_tilt_deg < 90.0:
+            raise AfpInputError(f"max_tilt_deg = {self.max_tilt_deg} must be in (0, 90)")
+        for name in ("direction", "approach"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (3,) or not np.isfinite(v).all() or np.linalg.norm(v) == 0.0:
+                raise AfpInputError(f"{name} = {getattr(self, name)} must be a non-zero 3-vector")
+        d, a = self.unit_direction, self.unit_approach
+        if np.linalg.norm(np.cross(a, d)) < 1e-6:
+            raise AfpInputError("direction and approach are parallel; courses need both")
+
+    @property
+    def unit_direction(self) -> np.ndarray:
+        d = np.asarray(self.direction, dtype=float)
+        return d / np.linalg.norm(d)
+
+    @property
+    def unit_approach(self) -> np.ndarray:
+        a = np.asarray(self.approach, dtype=float)
+        return a / np.linalg.norm(a)
+
+    @property
+    def feed(self) -> np.ndarray:
+        """Unit reference feed direction: approach × direction (+x for the defaults).
+        Every course runs so that it advances along it."""
+        f = np.cross(self.unit_approach, self.unit_direction)
+        return f / np.linalg.norm(f)
+
+
+@dataclass
+class CoursePlan:
+    """Courses in the part frame and the summary that becomes paths.json.
+
+    `summary["courses"][i]` describes `courses[i]`; `timing_s` splits the run time.
+    """
+
+    courses: list[Course]
+    summary: dict
+    timing_s: dict = field(default_factory=dict)
+
+    def by_name(self, name: str) -> Course:
+        for c in self.courses:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+
+def plan_courses(
+    part: str | Path | PartMesh,
+    params: ToolpathParams | None = None,
+    units: str = "auto",
+) -> CoursePlan:
+    """Plans AFP courses on a part mesh.
+
+    Args:
+        part: an STL file (any mesh `mesh_io` reads) or an already loaded PartMesh.
+        params: layout and sampling; defaults are the blade's (10 mm tows, N_max = 100).
+        units: "auto", "m" or "mm" for a file.
+
+    Returns:
+        The courses, in plane order and along the feed within a plane, named T01, ….
+
+    Raises:
+        AfpInputError: unreadable mesh, bad parameters, nothing to lay, or (method
+            "vertices") a mesh that breaks the paper's method's assumptions.
+    """
+    params = params or ToolpathParams()
+    params.validate()
+    d, a, feed = params.unit_direction, params.unit_approach, params.feed
+    t0 = time.perf_counter()
+    if not isinstance(part, PartMesh):
+        part = load_part_mesh(part, units=units, facing=-a)
+    t_load = time.perf_counter()
+    vertices = np.asarray(part.mesh.vertices)
+    faces = np.asarray(part.mesh.faces)
+    normals = surface_normals.face_normals(vertices, faces)
+    skin = normals @ -a >= np.cos(np.radians(params.max_tilt_deg))
+    if not skin.any():
+        raise AfpInputError(
+            f"{part.path}: no face looks towards the tool (approach {a.round(3).tolist()}) "
+            f"within {params.max_tilt_deg:g} deg; check the part's orientation"
+        )
+    height = vertices[np.unique(faces[skin])] @ d
+    inset = params.end_inset if params.method == "slice" else 0.0
+    offsets = plane_offsets(height.min(), height.max(), params.spacing, inset)
+    if len(offsets) > MAX_PLANES:
+        raise AfpInputError(
+            f"{part.path}: {len(offsets)} planes {params.spacing * 1e3:g} mm apart across "
+            f"{height.ptp():g} m; is the mesh in millimetres? (--units mm)"
+        )
+
+    dropped: list[dict] = []
+    pieces: list[dict] = []  # plane_index, positions, normals, dense, quality
+    if params.method == "slice":
+        cuts = slice_skin(vertices, faces, normals, skin, d, offsets, params.crease_deg)
+        t_slice = time.perf_counter()
+        for cut in cuts:
+            points, cut_normals = _in_feed_order(cut.points, cut.normals, cut.closed, feed)
+            length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+            if length < params.min_length:
+                dropped.append(
+                    _dropped(cut.plane_index, offsets, length, "shorter than min_length")
+                )
+                continue
+            fit = fit_polyline(
+                points,
+                cut_normals,
+                knot_spacing=params.knot_spacing,
+                max_knot_spacing=params.max_knot_spacing,
+                knot_turn=np.radians(params.knot_turn_deg),
+                max_step=params.max_step,
+                max_turn=np.radians(params.max_normal_turn_deg),
+                n_max=params.n_max,
+            )
+            if isinstance(fit, str):
+                dropped.append(_dropped(cut.plane_index, offsets, length, fit))
+                continue
+            pieces.append(
+                {
+                    "plane_index": cut.plane_index,
+                    "positions": fit.positions,
+                    "normals": fit.normals,
+                    "dense": fit.dense_points,
+                    "max_mesh_deviation_m": fit.max_deviation,
+                    "max_curvature_1_per_m": fit.max_curvature,
+                    "max_geodesic_curvature_1_per_m": fit.max_geodesic_curvature,
+                    "n_knots": fit.n_knots,
+                    "capped": fit.capped,
+                }
+            )
+    else:
+        rows = vertex_row_courses(
+            part.mesh,
+            part.path,
+            offsets,
+            d,
+            a,
+            max_step=params.max_step,
+            n_max=params.n_max,
+            crease_deg=params.crease_deg,
+        )
+        t_slice = time.perf_counter()
+        for k, positions, row_normals, distance in rows:
+            dense, k_max, kg_max = quality_of_points(positions, row_normals)
+            pieces.append(
+                {
+                    "plane_index": k,
+                    "positions": positions,
+                    "normals": row_normals,
+                    "dense": dense,
+                    "max_mesh_deviation_m": distance,
+                    "max_curvature_1_per_m": k_max,
+                    "max_geodesic_curvature_1_per_m": kg_max,
+                    "capped": False,
+                }
+            )
+
+    pieces.sort(key=lambda p: (p["plane_index"], float(p["positions"][0] @ feed)))
+    courses, entries = [], []
+    for i, piece in enumerate(pieces):
+        name = course_name(i, len(pieces))
+        course = Course.from_points(name, piece["positions"], piece["normals"])
+        courses.append(course)
+        entries.append(_entry(course, piece, offsets))
+    t_fit = time.perf_counter()
+    adjacent = _adjacent_pairs(pieces, entries, params.spacing)
+    t_done = time.perf_counter()
+
+    summary = {
+        "part": str(part.path),
+        "frame": "part",
+        "units": "m",
+        "method": params.method,
+        "parameters": _jsonable(dataclasses.asdict(params)),
+        "mesh": part.report,
+        "skin": {
+            "faces": int(skin.sum()),
+            "faces_total": int(len(faces)),
+            "max_tilt_deg": params.max_tilt_deg,
+        },
+        "planes": _planes_report(offsets, height.min(), height.max(), params, inset),
+        "split_strips": _split_strips(entries),
+        "dropped": dropped,
+        "warnings": _warnings(entries, params),
+        "courses": entries,
+        "adjacent": adjacent,
+    }
+    timing = {
+        "load": t_load - t0,
+        "slice": t_slice - t_load,
+        "resample": t_fit - t_slice,
+        "quality": t_done - t_fit,
+        "total": t_done - t0,
+    }
+    return CoursePlan(courses, summary, timing)
+
+
+def _in_feed_order(
+    points: np.ndarray, normals: np.ndarray, closed: bool, feed: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Orients a cut to advance along `feed`; a loop is opened where it is furthest back."""
+    if closed:
+        start = int(np.argmin(points @ feed))
+        idx = np.r_[np.arange(start, len(points)), np.arange(start + 1)]
+        points, normals = points[idx], normals[idx]
+        # Of the two ways round, take the one whose first step advances along feed.
+        if (points[1] - points[0]) @ feed < 0.0:
+            points, normals = points[::-1], normals[::-1]
+        return points, normals
+    if (points[-1] - points[0]) @ feed < 0.0:
+        return points[::-1], normals[::-1]
+    return points, normals
+
+
+def _dropped(plane_index: int, offsets: np.ndarray, length: float, reason: str) -> dict:
+    return {
+        "plane_index": plane_index,
+        "plane_offset_m": float(offsets[plane_index]),
+        "length_m": length,
+        "reason": reason,
+    }
+
+
+def _entry(course: Course, piece: dict, offsets: np.ndarray) -> dict:
+    """The paths.json record of one course."""
+    turn = np.arctan2(
+        np.linalg.norm(np.cross(course.normals[:-1], course.normals[1:]), axis=1),
+        np.einsum("ij,ij->i", course.normals[:-1], course.normals[1:]),
+    )
+    kg = piece["max_geodesic_curvature_1_per_m"]
+    return {
+        "name": course.name,
+        "file": f"{course.name}.txt",
+        "plane_index": piece["plane_index"],
+        "plane_offset_m": float(offsets[piece["plane_index"]]),
+        "length_m": course.length,
+        "n_points": course.n_points,
+        "max_curvature_1_per_m": piece["max_curvature_1_per_m"],
+        # In-surface steering radius the tow must follow; null for a straight course.
+        "min_steering_radius_m": 1.0 / kg if kg > 0.0 else None,
+        "max_normal_turn_deg": float(np.degrees(turn.max())),
+        "max_step_m": float(np.diff(course.arc_length).max()),
+        "max_mesh_deviation_m": piece["max_mesh_deviation_m"],
+        "n_max_reached": piece["capped"],
+        "start_m": course.positions[0].tolist(),
+        "end_m": course.positions[-1].tolist(),
+    }
+
+
+def _adjacent_pairs(pieces: list[dict], entries: list[dict], tow_width: float) -> list[dict]:
+    """Spacing, gap and overlap of every pair of courses on neighbouring planes that run
+    side by side."""
+    out = []
+    for i, a in enumerate(pieces):
+        for j in range(i + 1, len(pieces)):
+            b = pieces[j]
+            if b["plane_index"] != a["plane_index"] + 1:
+                if b["plane_index"] > a["plane_index"] + 1:
+                    break
+                continue
+            figures = spacing_between(a["dense"], b["dense"], tow_width)
+            if figures is not None:
+                out.append({"courses": [entries[i]["name"], entries[j]["name"]], **figures})
+    return out
+
+
+def _planes_report(
+    offsets: np.ndarray, lo: float, hi: float, params: ToolpathParams, inset: float
+) -> dict:
+    return {
+        "count": len(offsets),
+        "direction": params.unit_direction.tolist(),
+        "spacing_m": params.spacing,
+        "skin_extent_m": [float(lo), float(hi)],
+        "end_inset_m": inset,
+        "first_inset": bool(inset > 0 and np.isclose(offsets[0], lo + inset)),
+        "last_inset": bool(inset > 0 and np.isclose(offsets[-1], hi - inset)),
+        "offsets_m": offsets.tolist(),
+    }
+
+
+def _split_strips(entries: list[dict]) -> list[dict]:
+    """Planes whose strip came out in several courses (a hole or a gap in the skin)."""
+    by_plane: dict[int, list[str]] = {}
+    for e in entries:
+        by_plane.setdefault(e["plane_index"], []).append(e["name"])
+    return [{"plane_index": k, "courses": v} for k, v in by_plane.items() if len(v) > 1]
+
+
+def _warnings(entries: list[dict], params: ToolpathParams) -> list[str]:
+    out = []
+    for e in entries:
+        if e["n_max_reached"]:
+            out.append(
+                f"{e['name']}: N_max = {params.n_max} allows {params.n_max - 1} points, fewer "
+                f"than the {params.max_step * 1e3:g} mm / {params.max_normal_turn_deg:g} deg "
+                f"spacing needs: steps up to {e['max_step_m'] * 1e3:.2f} mm, normal turns up "
+                f"to {e['max_normal_turn_deg']:.2f} deg"
+            )
+    return out
+
+
+def _jsonable(value):
+    if isinstance(value, tuple | list):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    return value
+
+
+def write_plan(plan: CoursePlan, out_dir: str | Path) -> Path:
+    """Writes the plan's course files and paths.json into `out_dir`; returns paths.json."""
+    return write_paths(out_dir, plan.courses, plan.summary)
+
+
+def register_cli(subparsers: argparse._SubParsersAction) -> None:
+    """Adds `afp-drake paths`."""
+    defaults = ToolpathParams()
+    p = subparsers.add_parser(
+        "paths",
+        help="AFP tool paths (courses) from a part STL",
+        description="Cut the part's layup skin into courses one tow width apart and write "
+        "DIR/T01.txt … (x y z nx ny nz per line, metres, part frame) and DIR/paths.json "
+        "(per-course quality and the mesh repair report).",
+    )
+    p.add_argument("part", type=Path, help="part mesh (STL)")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument(
+        "--spacing", type=float, default=defaults.spacing, help="tow width / course spacing, m"
+    )
+    p.add_argument(
+        "--n-max", type=int, default=defaults.n_max, help="each course has fewer points than this"
+    )
+    p.add_argument("--method", choices=METHODS, default=defaults.method)
+    p.add_argument("--units", choices=UNITS, default="auto", help="units of the STL")
+    p.add_argument(
+        "--max-tilt",
+        type=float,
+        default=defaults.max_tilt_deg,
+        help="deg: lay only faces whose normal is this close to the tool direction",
+    )
+    p.set_defaults(func=_run_cli)
+
+
+def _run_cli(args: argparse.Namespace) -> int:
+    params = ToolpathParams(
+        spacing=args.spacing, n_max=args.n_max, method=args.method, max_tilt_deg=args.max_tilt
+    )
+    plan = plan_courses(args.part, params, units=args.units)
+    if not plan.courses:
+        raise AfpInputError(f"{args.part}: no course could be laid (see the skin and tilt)")
+    index = write_plan(plan, args.out)
+    lengths = [c.length for c in plan.courses]
+    print(
+        f"wrote {len(plan.courses)} courses ({min(lengths):.3f}-{max(lengths):.3f} m, "
+        f"{max(c.n_points for c in plan.courses)} points max) and {index}"
+    )
+    for w in plan.summary["warnings"]:
+        print(f"warning: {w}")
+    return 0
