@@ -20,8 +20,8 @@ from the ends of the part, so the roller never runs off an edge. T1 is the one n
 the tip (+y), because the paper's Scenario I starts T1 at y = 0.20 m, the largest y.
 """
 
-from __future__ import annotations
-
+# No `from __future__ import annotations`: Drake's yaml_load_typed reads the field types
+# of PartPlacement at run time and needs them as types, not strings.
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
