@@ -39,14 +39,12 @@ class FittedCourse:
         positions, normals: (N, 3) the course points (feed order) and unit normals.
         dense_points: spline points about a quarter of the knot spacing apart, for
             measuring distances between courses.
-        max_deviation: largest distance of a course point from the cut polyline (m).
+        max_deviation: largest distance of a course point from the mesh (m); for
+            `fit_polyline` an upper bound, the distance to the cut polyline.
         max_curvature: largest curvature of the spline (1/m).
         max_geodesic_curvature: largest in-surface (geodesic) curvature (1/m); its
             inverse is the smallest steering radius the tow must take.
-        max_normal_turn: largest angle between consecutive point normals (rad).
-        max_step: largest distance between consecutive points (m).
         capped: True if N_max forced fewer points than the spacing rules ask for.
-        n_knots: knots the spline went through.
     """
 
     positions: np.ndarray
@@ -55,10 +53,7 @@ class FittedCourse:
     max_deviation: float
     max_curvature: float
     max_geodesic_curvature: float
-    max_normal_turn: float
-    max_step: float
     capped: bool
-    n_knots: int
 
 
 def thin_nodes(
@@ -164,10 +159,7 @@ def fit_polyline(
         max_deviation=float(deviation.max()),
         max_curvature=max_curvature,
         max_geodesic_curvature=max_geodesic,
-        max_normal_turn=float(_angles(normals_out[:-1], normals_out[1:]).max()),
-        max_step=float(np.linalg.norm(np.diff(positions, axis=0), axis=1).max()),
         capped=bool(capped),
-        n_knots=len(knots),
     )
 
 

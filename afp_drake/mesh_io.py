@@ -7,6 +7,11 @@ folder keyed by the mesh content.
 `load_part_mesh` checks the file before trusting it and repairs what is safe to repair;
 each repair is listed in `PartMesh.report` so the caller can write it out (paths.json).
 Everything that cannot be used raises `AfpInputError` naming the file and the problem.
+
+Repairs: merge duplicate vertices, drop duplicate and degenerate faces, then
+`orient_faces`: consistent winding per connected piece, closed pieces outward, and open
+pieces (skins) turned towards the tool when the caller says where it is.
+`write_binary_stl` writes deterministic binary STL (the bundled blade).
 """
 
 from __future__ import annotations

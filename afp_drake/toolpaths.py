@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from afp_drake import surface_normals
-from afp_drake.course_fit import fit_polyline, quality_of_points
+from afp_drake.course_fit import FittedCourse, fit_polyline
 from afp_drake.course_quality import spacing_between
 from afp_drake.errors import AfpInputError
 from afp_drake.mesh_io import UNITS, PartMesh, load_part_mesh
-from afp_drake.slicing import plane_offsets, slice_skin
+from afp_drake.slicing import CutPolyline, plane_offsets, slice_skin
 from afp_drake.toolpath_io import Course, course_name, write_paths
 from afp_drake.vertex_rows import vertex_row_courses
 
@@ -182,50 +182,15 @@ def plan_courses(
     if len(offsets) > MAX_PLANES:
         raise AfpInputError(
             f"{part.path}: {len(offsets)} planes {params.spacing * 1e3:g} mm apart across "
-            f"{height.ptp():g} m; is the mesh in millimetres? (--units mm)"
+            f"{np.ptp(height):g} m; is the mesh in millimetres? (--units mm)"
         )
 
-    dropped: list[dict] = []
-    pieces: list[dict] = []  # plane_index, positions, normals, dense, quality
     if params.method == "slice":
         cuts = slice_skin(vertices, faces, normals, skin, d, offsets, params.crease_deg)
         t_slice = time.perf_counter()
-        for cut in cuts:
-            points, cut_normals = _in_feed_order(cut.points, cut.normals, cut.closed, feed)
-            length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-            if length < params.min_length:
-                dropped.append(
-                    _dropped(cut.plane_index, offsets, length, "shorter than min_length")
-                )
-                continue
-            fit = fit_polyline(
-                points,
-                cut_normals,
-                knot_spacing=params.knot_spacing,
-                max_knot_spacing=params.max_knot_spacing,
-                knot_turn=np.radians(params.knot_turn_deg),
-                max_step=params.max_step,
-                max_turn=np.radians(params.max_normal_turn_deg),
-                n_max=params.n_max,
-            )
-            if isinstance(fit, str):
-                dropped.append(_dropped(cut.plane_index, offsets, length, fit))
-                continue
-            pieces.append(
-                {
-                    "plane_index": cut.plane_index,
-                    "positions": fit.positions,
-                    "normals": fit.normals,
-                    "dense": fit.dense_points,
-                    "max_mesh_deviation_m": fit.max_deviation,
-                    "max_curvature_1_per_m": fit.max_curvature,
-                    "max_geodesic_curvature_1_per_m": fit.max_geodesic_curvature,
-                    "n_knots": fit.n_knots,
-                    "capped": fit.capped,
-                }
-            )
+        pieces, dropped = _fit_cuts(cuts, offsets, params)
     else:
-        rows = vertex_row_courses(
+        pieces = vertex_row_courses(
             part.mesh,
             part.path,
             offsets,
@@ -236,28 +201,14 @@ def plan_courses(
             crease_deg=params.crease_deg,
         )
         t_slice = time.perf_counter()
-        for k, positions, row_normals, distance in rows:
-            dense, k_max, kg_max = quality_of_points(positions, row_normals)
-            pieces.append(
-                {
-                    "plane_index": k,
-                    "positions": positions,
-                    "normals": row_normals,
-                    "dense": dense,
-                    "max_mesh_deviation_m": distance,
-                    "max_curvature_1_per_m": k_max,
-                    "max_geodesic_curvature_1_per_m": kg_max,
-                    "capped": False,
-                }
-            )
+        dropped = []
 
-    pieces.sort(key=lambda p: (p["plane_index"], float(p["positions"][0] @ feed)))
+    pieces.sort(key=lambda p: (p[0], float(p[1].positions[0] @ feed)))
     courses, entries = [], []
-    for i, piece in enumerate(pieces):
-        name = course_name(i, len(pieces))
-        course = Course.from_points(name, piece["positions"], piece["normals"])
+    for i, (plane_index, fit) in enumerate(pieces):
+        course = Course.from_points(course_name(i, len(pieces)), fit.positions, fit.normals)
         courses.append(course)
-        entries.append(_entry(course, piece, offsets))
+        entries.append(_entry(course, plane_index, fit, offsets))
     t_fit = time.perf_counter()
     adjacent = _adjacent_pairs(pieces, entries, params.spacing)
     t_done = time.perf_counter()
@@ -267,7 +218,7 @@ def plan_courses(
         "frame": "part",
         "units": "m",
         "method": params.method,
-        "parameters": _jsonable(dataclasses.asdict(params)),
+        "parameters": dataclasses.asdict(params),
         "mesh": part.report,
         "skin": {
             "faces": int(skin.sum()),
@@ -308,6 +259,34 @@ def _in_feed_order(
     return points, normals
 
 
+def _fit_cuts(
+    cuts: list[CutPolyline], offsets: np.ndarray, params: ToolpathParams
+) -> tuple[list[tuple[int, FittedCourse]], list[dict]]:
+    """Fits every cut long enough to be a course; the others are reported as dropped."""
+    pieces, dropped = [], []
+    for cut in cuts:
+        points, normals = _in_feed_order(cut.points, cut.normals, cut.closed, params.feed)
+        length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+        if length < params.min_length:
+            dropped.append(_dropped(cut.plane_index, offsets, length, "shorter than min_length"))
+            continue
+        fit = fit_polyline(
+            points,
+            normals,
+            knot_spacing=params.knot_spacing,
+            max_knot_spacing=params.max_knot_spacing,
+            knot_turn=np.radians(params.knot_turn_deg),
+            max_step=params.max_step,
+            max_turn=np.radians(params.max_normal_turn_deg),
+            n_max=params.n_max,
+        )
+        if isinstance(fit, str):
+            dropped.append(_dropped(cut.plane_index, offsets, length, fit))
+        else:
+            pieces.append((cut.plane_index, fit))
+    return pieces, dropped
+
+
 def _dropped(plane_index: int, offsets: np.ndarray, length: float, reason: str) -> dict:
     return {
         "plane_index": plane_index,
@@ -317,46 +296,47 @@ def _dropped(plane_index: int, offsets: np.ndarray, length: float, reason: str) 
     }
 
 
-def _entry(course: Course, piece: dict, offsets: np.ndarray) -> dict:
+def _entry(course: Course, plane_index: int, fit: FittedCourse, offsets: np.ndarray) -> dict:
     """The paths.json record of one course."""
     turn = np.arctan2(
         np.linalg.norm(np.cross(course.normals[:-1], course.normals[1:]), axis=1),
         np.einsum("ij,ij->i", course.normals[:-1], course.normals[1:]),
     )
-    kg = piece["max_geodesic_curvature_1_per_m"]
+    kg = fit.max_geodesic_curvature
     return {
         "name": course.name,
         "file": f"{course.name}.txt",
-        "plane_index": piece["plane_index"],
-        "plane_offset_m": float(offsets[piece["plane_index"]]),
+        "plane_index": plane_index,
+        "plane_offset_m": float(offsets[plane_index]),
         "length_m": course.length,
         "n_points": course.n_points,
-        "max_curvature_1_per_m": piece["max_curvature_1_per_m"],
+        "max_curvature_1_per_m": fit.max_curvature,
         # In-surface steering radius the tow must follow; null for a straight course.
         "min_steering_radius_m": 1.0 / kg if kg > 0.0 else None,
         "max_normal_turn_deg": float(np.degrees(turn.max())),
         "max_step_m": float(np.diff(course.arc_length).max()),
-        "max_mesh_deviation_m": piece["max_mesh_deviation_m"],
-        "n_max_reached": piece["capped"],
+        "max_mesh_deviation_m": fit.max_deviation,
+        "n_max_reached": fit.capped,
         "start_m": course.positions[0].tolist(),
         "end_m": course.positions[-1].tolist(),
     }
 
 
-def _adjacent_pairs(pieces: list[dict], entries: list[dict], tow_width: float) -> list[dict]:
+def _adjacent_pairs(
+    pieces: list[tuple[int, FittedCourse]], entries: list[dict], tow_width: float
+) -> list[dict]:
     """Spacing, gap and overlap of every pair of courses on neighbouring planes that run
-    side by side."""
+    side by side (pieces sorted by plane)."""
     out = []
-    for i, a in enumerate(pieces):
+    for i, (plane_a, a) in enumerate(pieces):
         for j in range(i + 1, len(pieces)):
-            b = pieces[j]
-            if b["plane_index"] != a["plane_index"] + 1:
-                if b["plane_index"] > a["plane_index"] + 1:
-                    break
-                continue
-            figures = spacing_between(a["dense"], b["dense"], tow_width)
-            if figures is not None:
-                out.append({"courses": [entries[i]["name"], entries[j]["name"]], **figures})
+            plane_b, b = pieces[j]
+            if plane_b > plane_a + 1:
+                break
+            if plane_b == plane_a + 1:
+                figures = spacing_between(a.dense_points, b.dense_points, tow_width)
+                if figures is not None:
+                    out.append({"courses": [entries[i]["name"], entries[j]["name"]], **figures})
     return out
 
 
@@ -394,14 +374,6 @@ def _warnings(entries: list[dict], params: ToolpathParams) -> list[str]:
                 f"to {e['max_normal_turn_deg']:.2f} deg"
             )
     return out
-
-
-def _jsonable(value):
-    if isinstance(value, tuple | list):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    return value
 
 
 def write_plan(plan: CoursePlan, out_dir: str | Path) -> Path:

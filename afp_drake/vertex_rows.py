@@ -27,6 +27,7 @@ import trimesh
 from scipy.interpolate import CubicSpline
 
 from afp_drake import surface_normals
+from afp_drake.course_fit import FittedCourse, quality_of_points
 from afp_drake.errors import AfpInputError
 
 #: Vertices within this distance (m) of a strip plane belong to its row (float32 STL
@@ -44,7 +45,7 @@ def vertex_row_courses(
     max_step: float,
     n_max: int,
     crease_deg: float,
-) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+) -> list[tuple[int, FittedCourse]]:
     """Courses from the vertex rows at the plane offsets (paper Appendix A).
 
     Args:
@@ -59,8 +60,8 @@ def vertex_row_courses(
         crease_deg: crease angle for the smooth normals.
 
     Returns:
-        (plane index, positions (N, 3), normals (N, 3), largest distance to the mesh
-        (m)) per strip, x increasing.
+        (plane index, course) per strip, x increasing, with the same quality figures
+        as the slice method's (the deviation is the exact distance to the mesh).
     """
     where = f"{path}: method 'vertices' (the paper's Appendix A)"
     if abs(float(direction @ approach)) > 1e-9:
@@ -115,13 +116,24 @@ def vertex_row_courses(
         # N_i < N_max points, equally spaced in arc length, at most max_step apart.
         xd = np.linspace(xs[0], xs[-1], 20 * len(xs))
         sd = np.r_[0.0, np.cumsum(np.hypot(np.diff(xd), np.diff(spline(xd))))]
-        n_points = int(min(n_max - 1, max(4, np.ceil(sd[-1] / max_step - 1e-9) + 1)))
+        wanted = max(4, int(np.ceil(sd[-1] / max_step - 1e-9)) + 1)
+        n_points = min(n_max - 1, wanted)
         xq = np.interp(np.linspace(0.0, sd[-1], n_points), sd, xd)
         hq = float(np.mean(h[row]))
         positions = xq[:, None] * feed + hq * direction + spline(xq)[:, None] * up
         closest, distance, face = trimesh.proximity.closest_point(mesh, positions)
         bary = trimesh.triangles.points_to_barycentric(mesh.triangles[face], closest)
         corner = surface_normals.corner_normals(v, faces, normals, face, crease_deg)
-        normals_k = surface_normals.interpolate(corner, bary)
-        out.append((k, positions, normals_k, float(distance.max())))
+        point_normals = surface_normals.interpolate(corner, bary)
+        dense, max_curvature, max_geodesic = quality_of_points(positions, point_normals)
+        fit = FittedCourse(
+            positions=positions,
+            normals=point_normals,
+            dense_points=dense,
+            max_deviation=float(distance.max()),
+            max_curvature=max_curvature,
+            max_geodesic_curvature=max_geodesic,
+            capped=wanted > n_max - 1,
+        )
+        out.append((k, fit))
     return out
