@@ -70,8 +70,8 @@ def thin_nodes(
     that one is closer than `min_spacing`. Wider knots where the surface is flat keep the
     spline from following the facets: a cut point on an unstructured mesh is off the
     true surface by up to the facet sagitta, and the spline's curvature error grows as
-    (facet size / knot spacing)² (1 mm knots read a 0.12 m sphere's curvature 18 % high,
-    4 mm knots 1 %).
+    (facet size / knot spacing)²: on the 0.8 mm lattice of a 0.12 m sphere, 1 mm knots
+    read the curvature up to 22 % high, 4 mm knots within 2 %.
     """
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     s = np.r_[0.0, np.cumsum(seg)]

@@ -50,7 +50,8 @@ def plane_offsets(lo: float, hi: float, spacing: float, inset: float) -> np.ndar
     last are moved inside by `inset` if they would lie closer to the ends than that (a
     plane exactly at the tip of a float32 mesh may cut nothing; toolpath-notes).
     """
-    n = int(np.floor((hi - lo + 2.0 * inset) / spacing + 1e-9))
+    # 1e-6 of a spacing (10 nm) absorbs float32 extents that fall just short.
+    n = int(np.floor((hi - lo + 2.0 * inset) / spacing + 1e-6))
     offsets = 0.5 * (lo + hi) + (np.arange(n + 1) - 0.5 * n) * spacing
     return np.clip(offsets, lo + inset, hi - inset)
 

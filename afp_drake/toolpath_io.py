@@ -67,8 +67,8 @@ class Course:
         cubic spline through the points, parametrised by chord length.
 
         The tangent is the spline's direction projected onto the tangent plane of the
-        normal (it is already within hundredths of a degree of it), so (t, n × t, n) is
-        an orthonormal frame for the tool.
+        normal (on the blade it is within 0.3° of that plane, worst at the nose ends of
+        the courses), so (t, n × t, n) is an orthonormal frame for the tool.
         """
         p = np.asarray(positions, dtype=float)
         n = np.asarray(normals, dtype=float)
