@@ -33,6 +33,11 @@ MM_EXTENT_THRESHOLD = 20.0
 UNITS = ("auto", "m", "mm")
 _SCALE = {"m": 1.0, "mm": 1e-3}
 
+#: An open piece whose area-weighted mean normal, as a fraction of its area, points
+#: along ±facing by at least this much is a skin; below it (a closed part with a hole,
+#: whose normals nearly cancel) it is oriented by its enclosed volume instead.
+OPEN_SKIN_MIN_FACING = 0.2
+
 #: One binary STL facet: normal, three corners (float32, little-endian), attribute bytes.
 _STL_RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
@@ -265,13 +270,17 @@ def orient_faces(mesh: trimesh.Trimesh, facing: np.ndarray | None = None) -> dic
     with a boundary) has no inside, so trimesh's volume test says nothing about it; if
     `facing` is given, an open piece is turned so that its area-weighted mean normal
     points along `facing` (for tool paths: towards the tool), otherwise it is left as
-    wound. Vectorised (a breadth-first spanning forest of the face graph and pointer
+    wound. An open piece whose normals nearly cancel (a closed part with a hole: its
+    mean normal is only the hole's) is turned outward by its volume instead, taken
+    about its own centroid, which the hole changes only by the thin cone over it.
+
+    Vectorised (a breadth-first spanning forest of the face graph and pointer
     jumping for the flip parity), so a 1M-triangle mesh takes well under a second; it
     also needs no networkx, which trimesh's `fix_winding` imports.
 
     Returns:
         counts for the report: faces flipped for consistency, closed pieces inverted, open
-        pieces turned towards `facing`, edges still run alike by both faces
+        pieces turned towards `facing` or outward, edges still run alike by both faces
         (non-orientable pieces), non-manifold and boundary edges, and whether the result
         is watertight (every edge shared by two consistently wound faces).
     """
@@ -318,19 +327,30 @@ def orient_faces(mesh: trimesh.Trimesh, facing: np.ndarray | None = None) -> dic
 
     # Per piece: closed (every edge used twice)? Signed volume and mean normal.
     tri = np.asarray(mesh.vertices)[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    volume = np.bincount(piece, np.einsum("ij,ij->i", tri[:, 0], cross), n_pieces) / 6.0
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # 2 · area · normal
+    face_area = np.linalg.norm(cross, axis=1)
+    area = np.bincount(piece, face_area, n_pieces)
+    centre = tri.mean(axis=1)
+    centroid = (
+        np.stack([np.bincount(piece, face_area * centre[:, k], n_pieces) for k in range(3)], axis=1)
+        / area[:, None]
+    )
+    volume = np.bincount(piece, np.einsum("ij,ij->i", tri[:, 0] - centroid[piece], cross), n_pieces)
     is_open = np.bincount(piece, edges.faces_on_open_edges(n_f), n_pieces) > 0
-    turn = ~is_open & (volume < 0.0)
-    n_inverted = int(turn.sum())
-    n_turned_open = 0
-    if facing is not None:
-        area_normal = np.stack(
-            [np.bincount(piece, cross[:, k], n_pieces) for k in range(3)], axis=1
-        )
-        away = is_open & (area_normal @ np.asarray(facing, dtype=float) < 0.0)
-        n_turned_open = int(away.sum())
-        turn |= away
+    area_normal = np.stack([np.bincount(piece, cross[:, k], n_pieces) for k in range(3)], 1)
+    facing_score = (
+        area_normal @ np.asarray(facing, dtype=float) / area
+        if facing is not None
+        else np.zeros(n_pieces)
+    )
+    # An open piece that clearly faces one way (a skin) is turned towards the tool; one
+    # that faces no way in particular (a closed part with a hole) is treated as closed.
+    by_facing = is_open & (np.abs(facing_score) >= OPEN_SKIN_MIN_FACING)
+    by_volume = ~by_facing & (~is_open | (facing is not None))
+    turn = (by_volume & (volume < 0.0)) | (by_facing & (facing_score < 0.0))
+    n_inverted = int((turn & ~is_open).sum())
+    n_turned_open = int((turn & by_facing).sum())
+    n_holed = int((turn & is_open & by_volume).sum())
     turn_face = turn[piece]
     faces[turn_face] = faces[turn_face][:, ::-1]
     flip ^= turn_face
@@ -349,6 +369,7 @@ def orient_faces(mesh: trimesh.Trimesh, facing: np.ndarray | None = None) -> dic
         "open_pieces": int(is_open.sum()),
         "inverted_closed_pieces": n_inverted,
         "open_pieces_turned_to_face_tool": n_turned_open,
+        "open_pieces_turned_outward": n_holed,
         "inconsistent_edges_left": still_unlike,
         "nonmanifold_edges": int(np.count_nonzero(edges.counts > 2)),
         "boundary_edges": int(np.count_nonzero(edges.counts == 1)),

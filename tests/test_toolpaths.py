@@ -458,6 +458,24 @@ def test_a_hole_splits_strips_into_separate_courses(tmp_path):
     assert not (inside & (p[:, 1] > 0.025) & (p[:, 1] < 0.06)).any()  # no course crosses
 
 
+@pytest.mark.parametrize("inverted", [False, True])
+def test_a_holed_closed_part_keeps_its_outside(blade_plan, tmp_path, inverted):
+    # A hole makes the blade an open mesh, but its normals nearly cancel, so it must be
+    # oriented by volume, not by its mean normal (which is only the hole's).
+    mesh = make_blade_mesh()
+    c = mesh.triangles_center
+    hole = (np.abs(c[:, 0]) < 0.03) & (np.abs(c[:, 1] - 0.05) < 0.025) & (c[:, 2] > 0)
+    faces = mesh.faces[~hole][:, ::-1] if inverted else mesh.faces[~hole]
+    dut = plan_courses(save(trimesh.Trimesh(mesh.vertices, faces), tmp_path / "holed.stl"))
+    assert dut.summary["mesh"]["open_pieces_turned_outward"] == int(inverted)
+    assert [len(s["courses"]) for s in dut.summary["split_strips"]] == [2] * 5
+    assert len(dut.courses) == 46
+    _, n = all_points(dut)
+    assert (n[:, 2] > 0.45).all()  # still the suction skin, normals out of the part
+    first, last = dut.courses[0], blade_plan.courses[0]
+    assert_allclose(first.positions, last.positions, atol=1e-12)
+
+
 def test_short_pieces_are_dropped_and_reported(sphere_stl):
     dut = plan_courses(sphere_stl, ToolpathParams(max_tilt_deg=45.0, min_length=0.07))
     assert len(dut.courses) == 15
