@@ -3,7 +3,8 @@
 Steps (paper §4.2, done so that they work on any mesh; toolpath-notes):
 
 1. Thin the cut points to knots at least `knot_spacing` (1 mm) apart along the polyline,
-   and up to 4 mm apart where the surface is flat (`thin_nodes`). Cut points can be
+   and up to 4 mm apart where the surface is flat (`thin_nodes`; longer segments of a
+   coarse mesh are first split, `subdivide`). Cut points can be
    microns apart where a plane passes near a mesh vertex; a spline through them has
    curvature spikes up to 7× the true value.
 2. Interpolate the knots with a cubic spline in chord length (≈ arc length). It
@@ -97,6 +98,27 @@ def thin_nodes(
     return np.asarray(keep)
 
 
+def subdivide(
+    points: np.ndarray, normals: np.ndarray, max_length: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Splits polyline segments longer than `max_length` into equal parts.
+
+    A cut segment lies inside one face, so the points added on it are on the mesh and
+    their linearly blended normals are the mesh's smooth normals: exact. Without this a
+    coarse mesh (a box's flat top cut into one or two segments) gives too few knots for
+    a cubic.
+    """
+    length = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    parts = np.maximum(1, np.ceil(length / max_length - 1e-9).astype(int))
+    if (parts == 1).all():
+        return points, normals
+    seg = np.repeat(np.arange(len(length)), parts)
+    frac = (np.arange(parts.sum()) - np.repeat(np.cumsum(parts) - parts, parts)) / parts[seg]
+    new_p = points[seg] + frac[:, None] * (points[seg + 1] - points[seg])
+    new_n = _unit(normals[seg] + frac[:, None] * (normals[seg + 1] - normals[seg]))
+    return np.vstack([new_p, points[-1:]]), np.vstack([new_n, normals[-1:]])
+
+
 def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angles (rad) between unit vectors, row by row; accurate for small angles."""
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
@@ -130,6 +152,7 @@ def fit_polyline(
     Returns:
         The fitted course, or a short reason why the polyline cannot make one.
     """
+    points, normals = subdivide(points, normals, max_knot_spacing)
     s_poly = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
     knots = thin_nodes(points, normals, knot_spacing, max_knot_spacing, knot_turn)
     if len(knots) < 4:

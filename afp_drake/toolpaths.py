@@ -416,7 +416,12 @@ def _run_cli(args: argparse.Namespace) -> int:
     )
     plan = plan_courses(args.part, params, units=args.units)
     if not plan.courses:
-        raise AfpInputError(f"{args.part}: no course could be laid (see the skin and tilt)")
+        dropped = plan.summary["dropped"]
+        why = f"; {len(dropped)} cut pieces dropped, e.g. {dropped[0]['reason']}" if dropped else ""
+        raise AfpInputError(
+            f"{args.part}: no course could be laid on the {plan.summary['skin']['faces']} faces "
+            f"within {params.max_tilt_deg:g} deg of the tool direction{why}"
+        )
     index = write_plan(plan, args.out)
     lengths = [c.length for c in plan.courses]
     print(

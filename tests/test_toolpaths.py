@@ -476,6 +476,17 @@ def test_a_holed_closed_part_keeps_its_outside(blade_plan, tmp_path, inverted):
     assert_allclose(first.positions, last.positions, atol=1e-12)
 
 
+def test_a_coarse_box_gives_straight_courses_on_its_top(tmp_path):
+    # Twelve triangles: each strip is one or two cut segments, split for the spline.
+    box = trimesh.creation.box((0.3, 0.4, 0.05))
+    dut = plan_courses(save(box, tmp_path / "box.stl"))
+    assert len(dut.courses) == 41
+    p, n = all_points(dut)
+    assert_allclose(p[:, 2], 0.025, atol=1e-9)
+    assert_allclose(n, np.tile([0.0, 0.0, 1.0], (len(n), 1)), atol=1e-9)
+    assert all(abs(c.length - 0.3) < 1e-6 for c in dut.courses)
+
+
 def test_short_pieces_are_dropped_and_reported(sphere_stl):
     dut = plan_courses(sphere_stl, ToolpathParams(max_tilt_deg=45.0, min_length=0.07))
     assert len(dut.courses) == 15
