@@ -10,10 +10,10 @@ Steps (paper §4.2, done so that they work on any mesh; toolpath-notes):
 2. Interpolate the knots with a cubic spline in chord length (≈ arc length). It
    interpolates; scipy's automatic smoothing spline (GCV) cut corners by 19 mm.
 3. Resample with N < N_max points, spaced so that consecutive points are at most
-   `max_step` apart *and* the surface normal turns by at most `max_turn` between them:
-   a fixed 5 mm step lets the normal turn 20–25° a step at the nose. The spacing follows a
-   metric m(s) = ∫ max(1/max_step, |dθ/ds|/max_turn) ds, with θ the normal's turning
-   along the cut, and the points are equally spaced in m.
+   `max_step` apart *and* neither the surface normal nor the feed direction turns by more
+   than `max_turn` between them: a fixed 5 mm step lets the normal turn 20–25° a step at
+   the nose. The spacing follows a metric m(s) = ∫ max(1/max_step, |dθ/ds|/max_turn) ds,
+   with θ the larger turning of normal and tangent, and the points are equally spaced in m.
 4. Take each point's normal from the cut polyline (the mesh's smooth normal; linear along
    each segment, see `slicing`), and measure how far the point is from the polyline,
    which lies on the mesh: an upper bound of its distance to the mesh.
@@ -119,6 +119,12 @@ def subdivide(
     return np.vstack([new_p, points[-1:]]), np.vstack([new_n, normals[-1:]])
 
 
+def _end_condition(points: np.ndarray) -> str:
+    """Periodic for a loop (a cut opened where it closes: first point = last point),
+    otherwise not-a-knot (no made-up end curvature)."""
+    return "periodic" if np.array_equal(points[0], points[-1]) else "not-a-knot"
+
+
 def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angles (rad) between unit vectors, row by row; accurate for small angles."""
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
@@ -146,7 +152,7 @@ def fit_polyline(
         knot_spacing, max_knot_spacing: least and largest knot distance along the
             polyline (m); between them the normal turns at most `knot_turn` (rad).
         max_step: largest distance between course points (m).
-        max_turn: largest normal turn between course points (rad).
+        max_turn: largest turn of the normal or the tangent between course points (rad).
         n_max: the course gets fewer than n_max points (paper: N_i < N_max).
 
     Returns:
@@ -158,13 +164,18 @@ def fit_polyline(
     if len(knots) < 4:
         return f"{len(knots)} knots after thinning to {knot_spacing * 1e3:g} mm (need 4)"
     u_knots = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points[knots], axis=0), axis=1))]
-    spline = CubicSpline(u_knots, points[knots], axis=0, bc_type="not-a-knot")
+    spline = CubicSpline(u_knots, points[knots], axis=0, bc_type=_end_condition(points))
     # Every cut point's spline parameter: linear in polyline length between knots.
     u_poly = np.interp(s_poly, s_poly[knots], u_knots)
     s_knots = spline_arc_length(spline, u_knots)
     s_along = np.interp(u_poly, u_knots, s_knots)
 
+    # Turn of the normal and of the (spline's) tangent between consecutive cut points:
+    # on chordwise cuts they are the same, on a tightly steered course the tangent turns
+    # while the normal does not.
     turn = np.r_[0.0, _angles(normals[:-1], normals[1:])]
+    tangent = _unit(spline(u_poly, 1))
+    turn = np.maximum(turn, np.r_[0.0, _angles(tangent[:-1], tangent[1:])])
     metric = np.cumsum(np.maximum(np.diff(s_along, prepend=0.0) / max_step, turn / max_turn))
     n_points = int(np.ceil(metric[-1] - 1e-9)) + 1
     capped = n_points > n_max - 1

@@ -78,7 +78,15 @@ class Course:
         u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
         if np.any(np.diff(u) <= 0.0):
             raise AfpInputError(f"course {name}: repeated consecutive points")
-        spline = CubicSpline(u, p, axis=0, bc_type="not-a-knot" if len(p) > 3 else "natural")
+        if len(p) < 4:
+            bc = "natural"
+        elif np.allclose(p[0], p[-1], rtol=0.0, atol=1e-9):  # a loop (text rounding)
+            p = p.copy()
+            p[-1] = p[0]
+            bc = "periodic"
+        else:
+            bc = "not-a-knot"
+        spline = CubicSpline(u, p, axis=0, bc_type=bc)
         d = spline(u, 1)
         t = d - np.einsum("ij,ij->i", d, n)[:, None] * n
         t /= np.linalg.norm(t, axis=1, keepdims=True)

@@ -52,7 +52,8 @@ class ToolpathParams:
         max_tilt_deg: faces whose normal is further than this from -approach are not
             laid (over the blade's nose the normal tilts to 90°).
         max_step: largest distance between course points.
-        max_normal_turn_deg: largest turn of the normal between course points.
+        max_normal_turn_deg: largest turn of the normal (and of the feed direction)
+            between course points.
         knot_spacing, max_knot_spacing: cut points are thinned to spline knots at
             least `knot_spacing` apart, and up to `max_knot_spacing` apart where the
             normal turns by less than `knot_turn_deg` between knots.

@@ -16,6 +16,7 @@ from conftest import (
     cylinder_patch,
     plate,
     save,
+    sphere_cap,
 )
 from numpy.testing import assert_allclose
 
@@ -154,6 +155,21 @@ def test_sphere_steering_radius_matches_the_small_circle(sphere_stl):
             assert_allclose(e["min_steering_radius_m"], r * SPHERE_R / abs(y), rtol=0.03)
             checked += 1
     assert checked == 16
+
+
+def test_a_cut_that_closes_on_itself_is_a_closed_course(tmp_path):
+    # Planes tilted 30° from horizontal cut a dome near its top in small circles that lie
+    # wholly inside the 60° tool window: closed loops, where the tangent turns all the way
+    # round while the normal hardly turns.
+    stl = save(sphere_cap(cap_deg=70.0, h=1.2e-3), tmp_path / "dome.stl")
+    dut = plan_courses(stl, ToolpathParams(direction=(0.0, 0.5, np.sqrt(3) / 2)))
+    loops = [c for c in dut.courses if np.array_equal(c.positions[0], c.positions[-1])]
+    assert len(loops) == 2
+    for c in loops:
+        assert _sphere(c.positions)[0].max() <= 5e-6
+        # Spaced by the fitted spline's tangent; the course's own tangent (a spline
+        # through the sampled points) turns by a few tenths of a degree more or less.
+        assert angle_deg(c.tangents[:-1], c.tangents[1:]).max() <= 5.5
 
 
 def test_gap_report_on_a_tilted_plane_matches_geometry(plane_stl):
