@@ -183,7 +183,8 @@ def fit_polyline(
     u_out = np.interp(np.linspace(0.0, metric[-1], n_points), metric, u_poly)
     u_out[[0, -1]] = u_poly[0], u_poly[-1]
     positions = spline(u_out)
-    normals_out, deviation = _on_polyline(positions, u_out, u_poly, points, normals)
+    normals_out = _normals_at(u_out, u_poly, normals)
+    deviation = _distance_to_polyline(positions, u_out, u_poly, points)
 
     dense_points, max_curvature, max_geodesic = curve_quality(spline, u_knots, u_poly, normals)
     return FittedCourse(
@@ -216,7 +217,7 @@ def curve_quality(
     speed = np.linalg.norm(d1, axis=1)
     t = d1 / speed[:, None]
     k = (d2 - np.einsum("ij,ij->i", d2, t)[:, None] * t) / speed[:, None] ** 2
-    n = _unit(np.stack([np.interp(u, u_normals, normals[:, i]) for i in range(3)], axis=1))
+    n = _normals_at(u, u_normals, normals)
     geodesic = np.einsum("ij,ij->i", k, np.cross(n, t))
     return spline(u), float(np.linalg.norm(k, axis=1).max()), float(np.abs(geodesic).max())
 
@@ -231,36 +232,34 @@ def quality_of_points(
     return curve_quality(spline, u, u, normals)
 
 
-def _on_polyline(
-    positions: np.ndarray,
-    u_out: np.ndarray,
-    u_poly: np.ndarray,
-    points: np.ndarray,
-    normals: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Normal and distance of each course point at its nearest place on the polyline.
+def _normals_at(u: np.ndarray, u_poly: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Normals at spline parameters `u`: the cut points' normals blended linearly in u.
+
+    Along a cut segment (inside one face) the blend is the mesh's smooth normal, and the
+    angle between two such normals is at most the normal's turning between them, which
+    is what the spacing bounds.
+    """
+    return _unit(np.stack([np.interp(u, u_poly, normals[:, k]) for k in range(3)], axis=1))
+
+
+def _distance_to_polyline(
+    positions: np.ndarray, u_out: np.ndarray, u_poly: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """Distance of each course point from the cut polyline (which lies on the mesh).
 
     The nearest place is searched on the segment the point's parameter falls in and two
-    on either side (cut points nanometres apart make near-empty segments). The normal
-    there is the linear blend of the segment's end normals, which is exactly the mesh's
-    smooth normal (a segment lies inside one face).
+    on either side (cut points nanometres apart make near-empty segments).
     """
     n_seg = len(points) - 1
     seg = np.clip(np.searchsorted(u_poly, u_out, side="right") - 1, 0, n_seg - 1)
-    best_d = np.full(len(positions), np.inf)
-    best_n = np.zeros_like(positions)
+    best = np.full(len(positions), np.inf)
     for shift in (-2, -1, 0, 1, 2):
         i = np.clip(seg + shift, 0, n_seg - 1)
-        a, b = points[i], points[i + 1]
-        ab = b - a
+        a, ab = points[i], points[i + 1] - points[i]
         ab2 = np.einsum("ij,ij->i", ab, ab)
         t = np.divide(
             np.einsum("ij,ij->i", positions - a, ab), ab2, out=np.zeros(len(ab2)), where=ab2 > 0
         )
-        t = np.clip(t, 0.0, 1.0)
-        d = np.linalg.norm(positions - (a + t[:, None] * ab), axis=1)
-        n = (1.0 - t)[:, None] * normals[i] + t[:, None] * normals[i + 1]
-        better = d < best_d
-        best_d[better] = d[better]
-        best_n[better] = n[better]
-    return _unit(best_n), best_d
+        foot = a + np.clip(t, 0.0, 1.0)[:, None] * ab
+        best = np.minimum(best, np.linalg.norm(positions - foot, axis=1))
+    return best

@@ -202,7 +202,10 @@ def test_bundled_blade_gives_41_courses_on_the_mesh(blade_plan):
     # The reported bound holds (it is a bound: the distance to the cut polyline).
     reported = max(e["max_mesh_deviation_m"] for e in blade_plan.summary["courses"])
     assert distance.max() <= reported + 1e-9
-    assert all(c.n_points < 100 for c in blade_plan.courses)
+    for c in blade_plan.courses:
+        assert c.n_points < 100
+        assert np.diff(c.arc_length).max() <= 0.005 + 1e-9
+        assert angle_deg(c.normals[:-1], c.normals[1:]).max() <= 5.0 + 1e-9
 
 
 def exact_upper_skin(y: float, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
