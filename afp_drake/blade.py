@@ -267,9 +267,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         points_per_section=args.points_per_section,
         n_sections=args.sections,
     )
-    out = write_blade_stl(args.out, params)
-    n_faces = 2 * params.points_per_section * (params.n_sections - 1) + 2 * (
-        params.points_per_section - 2
-    )
-    print(f"wrote {out} ({n_faces} triangles)")
+    mesh = make_blade_mesh(params)
+    write_binary_stl(args.out, mesh.vertices, mesh.faces, header=stl_header(params))
+    print(f"wrote {args.out} ({len(mesh.faces)} triangles)")
     return 0

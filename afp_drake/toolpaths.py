@@ -135,12 +135,6 @@ class CoursePlan:
     summary: dict
     timing_s: dict = field(default_factory=dict)
 
-    def by_name(self, name: str) -> Course:
-        for c in self.courses:
-            if c.name == name:
-                return c
-        raise KeyError(name)
-
 
 def plan_courses(
     part: str | Path | PartMesh,
