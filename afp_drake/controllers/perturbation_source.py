@@ -1,0 +1,115 @@
+"""The external perturbation wrench of Scenario II (paper §5.2 Tests 2–3; SPEC §2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import Context
+
+from afp_drake.controllers._common import ArrayLike, ParameterizedSystem, as_choice, as_vector
+from afp_drake.errors import AfpInputError
+
+FORMS = ("one_minus_sin", "sin")
+
+
+class PerturbationSource(ParameterizedSystem):
+    """F_pert = f(t)·d_W applied at a point of one body: force only, in world coordinates.
+
+    SPEC §2: F_pert = [f, 0, f, 0, 0, 0], i.e. d_W = (1, 0, 1), with
+
+        f(t) = A (1 − sin(ω t))    form "one_minus_sin" (SPEC Decision; 1 N and 5 N tests)
+        f(t) = A sin(ω t)          form "sin"
+
+    for t ≥ t_on, and 0 before. ω = 0.2 rad/s, t_on = 0.5 s (paper). The output depends on
+    time only; there is no state.
+
+    Output ports:
+        applied_spatial_force (abstract, list[ExternallyAppliedSpatialForce]): one entry on
+            `body_index` at p_BoBq_B, for `plant.get_applied_spatial_force_input_port()`.
+        f_pert_W (3, N): the force, world frame, for logging.
+    Numeric parameters:
+        amplitude (1, N), t_on (1, s), omega (1, rad/s), direction_W (3, dimensionless).
+    """
+
+    def __init__(
+        self,
+        amplitude: float,
+        body_index: BodyIndex | int,
+        p_BoBq_B: ArrayLike = (0.0, 0.0, 0.0),
+        t_on: float = 0.5,
+        form: str = "one_minus_sin",
+        omega: float = 0.2,
+        direction_W: ArrayLike = (1.0, 0.0, 1.0),
+    ) -> None:
+        """
+        Args:
+            amplitude: A in N (the paper's tests: 0, 1, 5).
+            body_index: the body that receives the force (the AFP head or roller).
+            p_BoBq_B: the application point (the contact point) in that body's frame, m.
+            t_on: onset time in s.
+            form: "one_minus_sin" or "sin".
+            omega: ω in rad/s.
+            direction_W: the components that f multiplies, world frame.
+        """
+        super().__init__()
+        owner = type(self).__name__
+        self._form = as_choice(owner, "form", form, FORMS)
+        try:
+            self._body_index = BodyIndex(int(body_index))
+        except (TypeError, ValueError):
+            raise AfpInputError(
+                f"{owner}: body_index must be a BodyIndex, got {body_index!r}"
+            ) from None
+        self._p_BoBq_B = as_vector(owner, "p_BoBq_B", p_BoBq_B, 3)
+        self._declare_parameter("amplitude", as_vector(owner, "amplitude", amplitude, 1))
+        self._declare_parameter("t_on", as_vector(owner, "t_on", t_on, 1, nonnegative=True))
+        self._declare_parameter("omega", as_vector(owner, "omega", omega, 1))
+        self._declare_parameter("direction_W", as_vector(owner, "direction_W", direction_W, 3))
+        self._declare_parameter_cache()
+
+        self._zero = np.zeros(3)
+        time_and_parameters = {self.time_ticket(), self.all_parameters_ticket()}
+        self.DeclareAbstractOutputPort(
+            "applied_spatial_force",
+            lambda: Value[list[ExternallyAppliedSpatialForce]]([]),
+            self._calc_applied_spatial_force,
+            prerequisites_of_calc=time_and_parameters,
+        )
+        self.DeclareVectorOutputPort(
+            "f_pert_W", 3, self._calc_f_pert_W, prerequisites_of_calc=time_and_parameters
+        )
+
+    @property
+    def form(self) -> str:
+        return self._form
+
+    def _prepare_parameters(self, p) -> None:
+        p.a = float(p.amplitude[0])
+        p.t_start = float(p.t_on[0])
+        p.w = float(p.omega[0])
+
+    def magnitude(self, context: Context) -> float:
+        """f(t) in N at the time of `context`."""
+        p = self._params(context)
+        t = context.get_time()
+        if t < p.t_start:
+            return 0.0
+        if self._form == "one_minus_sin":
+            return p.a * (1.0 - math.sin(p.w * t))
+        return p.a * math.sin(p.w * t)
+
+    def _calc_f_pert_W(self, context: Context, output) -> None:
+        output.SetFromVector(self.magnitude(context) * self._params(context).direction_W)
+
+    def _calc_applied_spatial_force(self, context: Context, output) -> None:
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = self._body_index
+        force.p_BoBq_B = self._p_BoBq_B
+        f_W = self.magnitude(context) * self._params(context).direction_W
+        force.F_Bq_W = SpatialForce(tau=self._zero, f=f_W)
+        output.set_value([force])

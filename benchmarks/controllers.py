@@ -1,0 +1,184 @@
+"""µs per 1 ms step of all controller blocks together, inside a Simulator (issue 5).
+
+The controllers (JointPid, ForcePi, two BackpropCompensators with 6 and 1 channels,
+ContactState, SelectionMixer in task mode, PerturbationSource) are wired as in the
+paper's Figure 4 around a stub cell: a 6-DoF discrete MultibodyPlant (six prismatic
+joints, no geometry, time step 1 ms, sampled output ports, so its step is the same kind
+of unrestricted update as the real cell's) and C++ sources for q_d, v_d, f_d, a stub
+normal force (10 N + 1 N sine) and a constant contact Jacobian J_C.
+
+    controller cost = (full diagram) − (stub cell alone, its inputs held constant)
+
+Each block's share is its marginal cost: the full diagram minus the diagram without that
+block, whose outputs are replaced by constant sources of the same size.
+
+Run: .venv/bin/python benchmarks/controllers.py [--seconds 3] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Demultiplexer, Sine
+
+from afp_drake.controllers import (
+    FORCE_INPUT_SCALE,
+    BackpropCompensator,
+    ContactState,
+    ForcePi,
+    JointPid,
+    PerturbationSource,
+    SelectionMixer,
+)
+
+TIME_STEP = 1e-3
+TARGET_US = 150.0
+BLOCKS = ("pid", "pi", "nn_q", "nn_f", "contact", "mixer", "perturbation")
+
+
+def _stub_arm_urdf() -> str:
+    links, joints = [], []
+    parent = "world"
+    for i, axis in enumerate(("1 0 0", "0 1 0", "0 0 1") * 2):
+        links.append(
+            f'<link name="l{i}"><inertial><mass value="1.0"/>'
+            '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+            "</inertial></link>"
+        )
+        joints.append(
+            f'<joint name="j{i}" type="prismatic"><parent link="{parent}"/>'
+            f'<child link="l{i}"/><axis xyz="{axis}"/></joint>'
+            f'<transmission type="SimpleTransmission"><joint name="j{i}"/>'
+            f'<actuator name="m{i}"/></transmission>'
+        )
+        parent = f"l{i}"
+    return '<?xml version="1.0"?><robot name="stub">' + "".join(links + joints) + "</robot>"
+
+
+def build(without: str | None = None, controllers: bool = True):
+    """The benchmark diagram; `without` names a block to replace by constant sources."""
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(TIME_STEP))
+    Parser(plant).AddModelsFromString(_stub_arm_urdf(), "urdf")
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    plant.Finalize()
+    demux = builder.AddSystem(Demultiplexer([6, 6]))
+    builder.Connect(plant.get_state_output_port(), demux.get_input_port())
+    q, v = demux.get_output_port(0), demux.get_output_port(1)
+
+    def const(value):
+        return builder.AddSystem(ConstantVectorSource(np.atleast_1d(value))).get_output_port()
+
+    q_d, v_d, f_d = const(np.full(6, 0.01)), const(np.zeros(6)), const([10.0])
+    sine = builder.AddSystem(Sine(1.0, 2.0, 0.0, 1))
+    f_sum = builder.AddSystem(Adder(2, 1))
+    builder.Connect(sine.get_output_port(0), f_sum.get_input_port(0))
+    builder.Connect(const([10.0]), f_sum.get_input_port(1))
+    f_n = f_sum.get_output_port()
+    rng = np.random.default_rng(0)
+    J_C = const((rng.uniform(-0.3, 0.3, (6, 6)) + np.eye(6)).ravel())
+    if not controllers:
+        builder.Connect(const(np.zeros(6)), plant.get_actuation_input_port())
+        return builder.Build()
+
+    blocks = {
+        "pid": JointPid([70, 70, 40, 40, 40, 40], 0.5, 30, tau_limit=64.0),
+        "nn_q": BackpropCompensator(6, output_gain=2.0, learning_rate=0.5),
+        "contact": ContactState(f_on=1.0, f_off=0.5),
+        "pi": ForcePi([2.0], [0.2]),
+        "nn_f": BackpropCompensator(
+            1, output_gain=2.0, learning_rate=0.5, input_scale=FORCE_INPUT_SCALE
+        ),
+        "mixer": SelectionMixer("task"),
+        "perturbation": PerturbationSource(
+            5.0, plant.GetBodyByName("l5").index(), (0.0, 0.0, 0.05), t_on=0.0
+        ),
+    }
+    blocks = {name: builder.AddSystem(s) for name, s in blocks.items() if name != without}
+    fallback = {  # what a removed block's consumers read instead
+        ("pid", "tau_pid"): np.zeros(6),
+        ("nn_q", "u"): np.zeros(6),
+        ("contact", "in_contact"): [1.0],
+        ("pi", "u_f"): [1.0],
+        ("nn_f", "u"): [1.0],
+        ("mixer", "tau"): np.zeros(6),
+    }
+
+    def out(block: str, port: str):
+        if block in blocks:
+            return blocks[block].GetOutputPort(port)
+        return const(fallback[(block, port)])
+
+    def connect(source, block: str, port: str):
+        if block in blocks:
+            builder.Connect(source, blocks[block].GetInputPort(port))
+
+    for port, source in (("q", q), ("v", v), ("q_d", q_d), ("v_d", v_d)):
+        connect(source, "pid", port)
+    connect(q_d, "nn_q", "x_d")
+    connect(q, "nn_q", "x")
+    connect(out("pid", "tau_pid"), "nn_q", "u_c")
+    connect(f_n, "contact", "f_n")
+    connect(f_d, "pi", "f_d")
+    connect(f_n, "pi", "f")
+    connect(out("contact", "in_contact"), "pi", "in_contact")
+    connect(f_d, "nn_f", "x_d")
+    connect(f_n, "nn_f", "x")
+    connect(out("pi", "u_f"), "nn_f", "u_c")
+    connect(out("contact", "in_contact"), "nn_f", "learning_enabled")
+    connect(out("nn_q", "u"), "mixer", "tau_q")
+    connect(out("nn_f", "u"), "mixer", "u_f")
+    connect(J_C, "mixer", "J_C")
+    builder.Connect(out("mixer", "tau"), plant.get_actuation_input_port())
+    if "perturbation" in blocks:
+        builder.Connect(
+            blocks["perturbation"].GetOutputPort("applied_spatial_force"),
+            plant.get_applied_spatial_force_input_port(),
+        )
+    return builder.Build()
+
+
+def us_per_step(diagram, seconds: float, repeats: int) -> float:
+    """Median over `repeats` runs of wall µs per simulated 1 ms step."""
+    samples = []
+    for _ in range(repeats):
+        simulator = Simulator(diagram)
+        simulator.Initialize()
+        simulator.AdvanceTo(0.05)  # warm caches and the allocator
+        start = time.perf_counter()
+        simulator.AdvanceTo(0.05 + seconds)
+        samples.append((time.perf_counter() - start) / (seconds / TIME_STEP) * 1e6)
+    return statistics.median(samples)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=3.0, help="simulated s per run")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per figure (median)")
+    args = parser.parse_args(argv)
+
+    stub = us_per_step(build(controllers=False), args.seconds, args.repeats)
+    full = us_per_step(build(), args.seconds, args.repeats)
+    total = full - stub
+    print(f"stub cell alone:            {stub:7.1f} us/step")
+    print(f"stub cell + controllers:    {full:7.1f} us/step")
+    print(f"controllers:                {total:7.1f} us/step  (target <= {TARGET_US:.0f})")
+    print("marginal cost per block (full minus the diagram without it):")
+    shares = {}
+    for block in BLOCKS:
+        shares[block] = full - us_per_step(build(without=block), args.seconds, args.repeats)
+        print(f"  {block:13s} {shares[block]:6.1f} us  ({100 * shares[block] / total:4.0f} %)")
+    print(f"  {'sum':13s} {sum(shares.values()):6.1f} us")
+    print("PASS" if total <= TARGET_US else "FAIL", f"{total:.1f} us vs target {TARGET_US:.0f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
