@@ -5,7 +5,10 @@ neural_net.py.
 
 from __future__ import annotations
 
+import math
+import operator
 from types import SimpleNamespace
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import Value
@@ -28,6 +31,25 @@ _X_D_PREV, _X_PREV, _U_C_PREV, _U_PREV, _U_PREV2, _PLANT_SIGN, _DIVERGED, _PRIME
 _N_SIGNAL_ROWS = 8
 #: |u(t−ts) − u(t−2ts)| below which the plant-sign estimate keeps its last value.
 _MIN_DELTA_U = 1e-9
+
+
+class _ForwardPass(NamedTuple):
+    """One sample's forward pass, cached; the update reuses it."""
+
+    e: np.ndarray
+    x_aug: np.ndarray
+    h: np.ndarray
+    o: np.ndarray
+    tau: np.ndarray
+    u: np.ndarray
+    ok: np.ndarray
+    x_d: np.ndarray
+    x: np.ndarray
+    u_c: np.ndarray
+    weights: np.ndarray
+    signals: np.ndarray
+    primed: bool
+    params: SimpleNamespace  # the parameters the pass used (the update reads them here)
 
 
 class BackpropCompensator(ParameterizedSystem):
@@ -143,8 +165,9 @@ class BackpropCompensator(ParameterizedSystem):
         if not np.isin(plant_sign, (-1.0, 1.0)).all():
             raise AfpInputError(f"{owner}: plant_sign must be +1 or -1, got {plant_sign.tolist()}")
         parameters = {
-            "input_scale": as_vector(owner, "input_scale", input_scale, nn.N_INPUTS,
-                                     nonnegative=True),
+            "input_scale": as_vector(
+                owner, "input_scale", input_scale, nn.N_INPUTS, nonnegative=True
+            ),
             "output_gain": as_vector(owner, "output_gain", output_gain, n, positive=True),
             "plant_sign": plant_sign,
             "estimate_plant_sign": np.array([float(bool(estimate_plant_sign))]),
@@ -181,19 +204,32 @@ class BackpropCompensator(ParameterizedSystem):
         self._u_c = self.DeclareVectorInputPort("u_c", n)
         self._learning_enabled = self.DeclareVectorInputPort("learning_enabled", 1)
 
+        # One channel runs on Python floats: same equations, a fraction of the cost of
+        # numpy's per-call overhead (neural_net.py, "one channel").
+        self._one_channel = n == 1
+        one = self._one_channel
         self._forward = self.DeclareCacheEntry(
             description="forward pass of all channels",
             value_producer=ValueProducer(
-                allocate=lambda: Value[object](None), calc=self._calc_forward
+                allocate=lambda: Value[object](None),
+                calc=self._calc_forward_one if one else self._calc_forward,
             ),
         )
         forward_ticket = {self._forward.ticket()}
         self.DeclareVectorOutputPort(
-            "tau_nn", n, self._calc_tau_nn, prerequisites_of_calc=forward_ticket
+            "tau_nn",
+            n,
+            self._calc_tau_nn_one if one else self._calc_tau_nn,
+            prerequisites_of_calc=forward_ticket,
         )
-        self.DeclareVectorOutputPort("u", n, self._calc_u, prerequisites_of_calc=forward_ticket)
         self.DeclareVectorOutputPort(
-            "diverged", n, self._calc_diverged, prerequisites_of_calc=forward_ticket
+            "u", n, self._calc_u_one if one else self._calc_u, prerequisites_of_calc=forward_ticket
+        )
+        self.DeclareVectorOutputPort(
+            "diverged",
+            n,
+            self._calc_diverged_one if one else self._calc_diverged,
+            prerequisites_of_calc=forward_ticket,
         )
         self.DeclareVectorOutputPort(
             "weight_norm",
@@ -202,7 +238,9 @@ class BackpropCompensator(ParameterizedSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._weights_index)},
         )
         # Unrestricted update: same batch as the plant's step, inputs evaluated once.
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._time_step, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            self._time_step, 0.0, self._update_one if one else self._update
+        )
 
     # --- properties ------------------------------------------------------------------
     @property
@@ -224,6 +262,22 @@ class BackpropCompensator(ParameterizedSystem):
     # --- forward pass (cached: shared by the outputs and the update) -------------------
     def _prepare_parameters(self, p: SimpleNamespace) -> None:
         p.scale_aug = np.append(p.input_scale, 1.0)[:, None]  # the bias input is not scaled
+        p.ones = np.ones(self._n)
+        p.all_true = np.ones(self._n, dtype=bool)
+        p.all_true.flags.writeable = False
+        # Floats for the one-channel path.
+        p.scale_list = p.scale_aug[:, 0].tolist()
+        p.gain_float = float(p.output_gain[0])
+        p.plant_sign_float = float(p.plant_sign[0])
+        if self._update_rule == "backprop":
+            slope = 2.0 if self._activation == "bipolar" else 1.0  # dτ/dr = slope·λ·o(1 − o)
+            p.rate_slope_float = float(slope * p.learning_rate[0] * p.output_gain[0])
+        else:
+            p.sliding_gain_float = float(p.sliding_gain[0])
+            p.gain_hidden_float = float(p.gain_hidden[0])
+            p.gain_output_float = float(p.gain_output[0])
+            p.leakage_float = float(p.leakage[0])
+        p.zeros = np.zeros(self._n)
         p.weight_bound_value = float(p.weight_bound[0])
         p.frozen = bool(p.learning_frozen[0] > 0.5)
         p.estimating = bool(p.estimate_plant_sign[0] > 0.5)
@@ -231,44 +285,35 @@ class BackpropCompensator(ParameterizedSystem):
     def _calc_forward(self, context: Context, value) -> None:
         p = self._params(context)
         n = self._n
-        weights = context.get_discrete_state(self._weights_index).get_value().reshape(n, -1)
-        signals = context.get_discrete_state(self._signals_index).get_value().reshape(
-            _N_SIGNAL_ROWS, n
-        )
+        weights = context.get_discrete_state(self._weights_index).get_value()
+        weights = weights.reshape(n, nn.N_WEIGHTS).copy()
+        signals = context.get_discrete_state(self._signals_index).get_value().copy()
         x_d = self._x_d.Eval(context)
         x = self._x.Eval(context)
         u_c = self._u_c.Eval(context)
         e = x_d - x
-        # Raw input rows in the paper's order (INPUT_NAMES), then the bias row.
-        raw = np.empty((nn.N_INPUTS + 1, n))
-        raw[0] = x_d
-        raw[2] = x
-        raw[4] = u_c
-        raw[8] = e
-        raw[9] = 1.0
-        if signals[_PRIMED, 0] > 0.5:
-            raw[1] = signals[_X_D_PREV]
-            raw[3] = signals[_X_PREV]
-            raw[5:8] = signals[_U_C_PREV:_U_PREV2 + 1]
-        else:  # first sample: no history yet, take it as steady
-            raw[1] = x_d
-            raw[3] = x
-            raw[5:8] = u_c
-        ok = (signals[_DIVERGED] < 0.5) & (np.abs(weights).max(axis=1) <= p.weight_bound_value)
-        finite_inputs = np.isfinite(raw).all(axis=0)
-        if not finite_inputs.all() or not ok.all():
-            # Compute the healthy channels only; the others get zeros and are flagged.
-            ok &= finite_inputs
-            raw = np.where(ok, raw, 0.0)
-            weights = np.where(ok[:, None], weights, 0.0)
-        x_aug = (raw * p.scale_aug).T
+        primed = signals[_PRIMED * n] > 0.5
+        # The raw inputs in the paper's order (INPUT_NAMES), then the bias input; before
+        # the first update there is no history, and it is taken as steady.
+        if primed:
+            delayed = signals[: (_U_PREV2 + 1) * n]
+            pieces = (x_d, delayed[:n], x, delayed[n : 2 * n], u_c, delayed[2 * n :], e, p.ones)
+        else:
+            pieces = (x_d, x_d, x, x, u_c, u_c, u_c, u_c, e, p.ones)
+        x_aug = (np.concatenate(pieces).reshape(nn.N_INPUTS + 1, n) * p.scale_aug).T
         h, o, tau = nn.forward(weights, x_aug, p.output_gain, self._activation)
-        ok &= np.isfinite(tau)
-        if not ok.all():
+        # Guard: a non-finite input makes x_aug's row sum non-finite, a NaN weight makes tau
+        # NaN (an infinite or too large weight trips the weight bound at the update).
+        diverged = signals[_DIVERGED * n : (_DIVERGED + 1) * n]
+        if math.isfinite(x_aug.sum() + tau.sum()) and not diverged.any():
+            ok = p.all_true
+        else:  # find the channels at fault
+            ok = np.isfinite(x_aug.sum(axis=1) + tau) & (diverged < 0.5)
             tau = np.where(ok, tau, 0.0)
         value.set_value(
-            SimpleNamespace(e=e, x_aug=x_aug, h=h, o=o, tau=tau, u=u_c + tau, ok=ok,
-                            x_d=x_d, x=x, u_c=u_c, weights=weights.copy(), signals=signals.copy())
+            _ForwardPass(
+                e, x_aug, h, o, tau, u_c + tau, ok, x_d, x, u_c, weights, signals, primed, p
+            )
         )
 
     def _calc_tau_nn(self, context: Context, output) -> None:
@@ -287,56 +332,156 @@ class BackpropCompensator(ParameterizedSystem):
     # --- learning step ---------------------------------------------------------------
     def _update(self, context: Context, state: State) -> None:
         fw = self._forward.Eval(context)
-        p = self._params(context)
+        p = fw.params
+        n = self._n
         signals = fw.signals
-        primed = signals[_PRIMED, 0] > 0.5
-        e_prev = signals[_X_D_PREV] - signals[_X_PREV] if primed else fw.e
+        e_prev = signals[:n] - signals[n : 2 * n] if fw.primed else fw.e  # x_d − x at t − t_s
+        u_prev = signals[_U_PREV * n : (_U_PREV + 1) * n] if fw.primed else fw.u_c
 
-        plant_sign = signals[_PLANT_SIGN]
-        if p.estimating:
-            delta_u = signals[_U_PREV] - signals[_U_PREV2]
+        if p.estimating:  # ĝ = sign(−Δe/Δu) (SPEC §3), the last value kept when Δu ≈ 0
+            delta_u = u_prev - signals[_U_PREV2 * n : (_U_PREV2 + 1) * n]
             estimate = np.sign(e_prev - fw.e) * np.sign(delta_u)
-            plant_sign = np.where(np.abs(delta_u) > _MIN_DELTA_U, estimate, plant_sign)
+            held = signals[_PLANT_SIGN * n : (_PLANT_SIGN + 1) * n]
+            plant_sign = np.where(np.abs(delta_u) > _MIN_DELTA_U, estimate, held)
         else:
             plant_sign = p.plant_sign
 
-        weights = fw.weights
         ok = fw.ok
-        enabled = not p.frozen and (
+        learning = not p.frozen and (
             not self._learning_enabled.HasValue(context)
             or self._learning_enabled.Eval(context)[0] > 0.5
         )
-        if enabled and ok.any():
+        if learning and ok.any():
             if self._update_rule == "backprop":
                 increment = nn.backprop_increment(
-                    weights, fw.x_aug, fw.h, fw.o, fw.e, plant_sign, p.output_gain,
-                    p.learning_rate, self._activation,
+                    fw.weights,
+                    fw.x_aug,
+                    fw.h,
+                    fw.o,
+                    fw.e,
+                    plant_sign,
+                    p.output_gain,
+                    p.learning_rate,
+                    self._activation,
                 )
             else:
                 s = (fw.e - e_prev) / self._time_step + p.sliding_gain * fw.e
                 increment = nn.lyapunov_increment(
-                    weights, fw.x_aug, fw.h, s, plant_sign, p.gain_output, p.gain_hidden,
-                    p.leakage, self._time_step,
+                    fw.weights,
+                    fw.x_aug,
+                    fw.h,
+                    s,
+                    plant_sign,
+                    p.gain_output,
+                    p.gain_hidden,
+                    p.leakage,
+                    self._time_step,
                 )
-            learned = weights + increment
-            in_bounds = np.abs(learned).max(axis=1) <= p.weight_bound_value
-            ok = ok & in_bounds
-            weights = np.where(ok[:, None], learned, weights)
-        if not fw.ok.all():  # keep the offending weights as they were, for inspection
-            original = context.get_discrete_state(self._weights_index).get_value()
-            weights = np.where(fw.ok[:, None], weights, original.reshape(self._n, -1))
+            learned = fw.weights + increment
+            if not np.abs(learned).max() <= p.weight_bound_value:  # also catches NaN
+                ok = ok & (np.abs(learned).max(axis=1) <= p.weight_bound_value)
+            # A channel that fails keeps its last weights that passed, for inspection.
+            weights = learned if ok.all() else np.where(ok[:, None], learned, fw.weights)
+            state.get_mutable_discrete_state(self._weights_index).set_value(weights.ravel())
+        # else: the weights stay (the unrestricted update starts from a copy of the state).
 
-        new_signals = np.empty_like(signals)
-        new_signals[_X_D_PREV] = fw.x_d
-        new_signals[_X_PREV] = fw.x
-        new_signals[_U_C_PREV] = fw.u_c
-        new_signals[_U_PREV] = fw.u
-        new_signals[_U_PREV2] = signals[_U_PREV] if primed else fw.u_c
-        new_signals[_PLANT_SIGN] = plant_sign
-        new_signals[_DIVERGED] = np.where(ok, 0.0, 1.0)
-        new_signals[_PRIMED] = 1.0
-        state.get_mutable_discrete_state(self._weights_index).set_value(weights.ravel())
-        state.get_mutable_discrete_state(self._signals_index).set_value(new_signals.ravel())
+        flags = p.zeros if ok.all() else np.where(ok, 0.0, 1.0)
+        new_signals = np.concatenate(
+            (fw.x_d, fw.x, fw.u_c, fw.u, u_prev, plant_sign, flags, p.ones)
+        )
+        state.get_mutable_discrete_state(self._signals_index).set_value(new_signals)
+
+    # --- the same for one channel, on floats (n = 1) -------------------------------------
+    def _calc_forward_one(self, context: Context, value) -> None:
+        p = self._params(context)
+        weights = context.get_discrete_state(self._weights_index).get_value().tolist()
+        signals = context.get_discrete_state(self._signals_index).get_value().tolist()
+        x_d = self._x_d.Eval(context)[0]
+        x = self._x.Eval(context)[0]
+        u_c = self._u_c.Eval(context)[0]
+        e = x_d - x
+        primed = signals[_PRIMED] > 0.5
+        if primed:
+            raw = (
+                x_d,
+                signals[_X_D_PREV],
+                x,
+                signals[_X_PREV],
+                u_c,
+                signals[_U_C_PREV],
+                signals[_U_PREV],
+                signals[_U_PREV2],
+                e,
+                1.0,
+            )
+        else:
+            raw = (x_d, x_d, x, x, u_c, u_c, u_c, u_c, e, 1.0)
+        x_aug = list(map(operator.mul, raw, p.scale_list))
+        h, o, tau = nn.forward_one(weights, x_aug, p.gain_float, self._activation)
+        ok = math.isfinite(sum(x_aug) + tau) and signals[_DIVERGED] < 0.5
+        if not ok:
+            tau = 0.0
+        value.set_value(
+            _ForwardPass(
+                e, x_aug, h, o, tau, u_c + tau, ok, x_d, x, u_c, weights, signals, primed, p
+            )
+        )
+
+    def _calc_tau_nn_one(self, context: Context, output) -> None:
+        output.SetAtIndex(0, self._forward.Eval(context).tau)
+
+    def _calc_u_one(self, context: Context, output) -> None:
+        output.SetAtIndex(0, self._forward.Eval(context).u)
+
+    def _calc_diverged_one(self, context: Context, output) -> None:
+        output.SetAtIndex(0, 0.0 if self._forward.Eval(context).ok else 1.0)
+
+    def _update_one(self, context: Context, state: State) -> None:
+        fw = self._forward.Eval(context)
+        p = fw.params
+        signals = fw.signals
+        e_prev = signals[_X_D_PREV] - signals[_X_PREV] if fw.primed else fw.e
+        u_prev = signals[_U_PREV] if fw.primed else fw.u_c
+        plant_sign = p.plant_sign_float
+        if p.estimating:
+            delta_u = u_prev - signals[_U_PREV2]
+            if abs(delta_u) > _MIN_DELTA_U:
+                plant_sign = float(np.sign(e_prev - fw.e) * np.sign(delta_u))
+            else:
+                plant_sign = signals[_PLANT_SIGN]
+        ok = fw.ok
+        learning = not p.frozen and (
+            not self._learning_enabled.HasValue(context)
+            or self._learning_enabled.Eval(context)[0] > 0.5
+        )
+        if learning and ok:
+            w = fw.weights
+            if self._update_rule == "backprop":
+                # δ_o of eq. (28) with α folded in, as in neural_net.backprop_increment.
+                delta_out = p.rate_slope_float * fw.e * plant_sign * fw.o * (1.0 - fw.o)
+                increment = nn.layer_increments_one(w, fw.x_aug, fw.h, delta_out)
+                learned = list(map(operator.add, w, increment))
+            else:
+                s = (fw.e - e_prev) / self._time_step + p.sliding_gain_float * fw.e
+                increment = nn.layer_increments_one(w, fw.x_aug, fw.h, plant_sign * s)
+                leak = p.leakage_float * abs(s)
+                k_hidden = self._time_step * p.gain_hidden_float
+                k_output = self._time_step * p.gain_output_float
+                cut = nn.N_WEIGHTS - nn.N_HIDDEN - 1
+                learned = [
+                    wi + k_hidden * (di - leak * wi)
+                    for wi, di in zip(w[:cut], increment[:cut], strict=True)
+                ]
+                learned += [
+                    wi + k_output * (di - leak * wi)
+                    for wi, di in zip(w[cut:], increment[cut:], strict=True)
+                ]
+            ok = math.isfinite(sum(learned)) and max(map(abs, learned)) <= p.weight_bound_value
+            if ok:
+                state.get_mutable_discrete_state(self._weights_index).set_value(learned)
+        state.get_mutable_discrete_state(self._signals_index).set_value(
+            [fw.x_d, fw.x, fw.u_c, fw.u, u_prev, plant_sign, 0.0 if ok else 1.0, 1.0]
+        )
 
     # --- inspection and reset ----------------------------------------------------------
     def initial_weights(self) -> np.ndarray:
@@ -361,11 +506,19 @@ class BackpropCompensator(ParameterizedSystem):
     def get_signals(self, context: Context) -> dict[str, np.ndarray]:
         """The delayed signals and flags in `context`, by name (each (n,))."""
         own = self._own_context(context)
-        rows = own.get_discrete_state(self._signals_index).get_value().reshape(
-            _N_SIGNAL_ROWS, self._n
+        rows = (
+            own.get_discrete_state(self._signals_index).get_value().reshape(_N_SIGNAL_ROWS, self._n)
         )
-        names = ("x_d_prev", "x_prev", "u_c_prev", "u_prev", "u_prev2", "plant_sign",
-                 "diverged", "primed")
+        names = (
+            "x_d_prev",
+            "x_prev",
+            "u_c_prev",
+            "u_prev",
+            "u_prev2",
+            "plant_sign",
+            "diverged",
+            "primed",
+        )
         return {name: rows[i].copy() for i, name in enumerate(names)}
 
     def reset(self, context: Context) -> None:

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import Value
-from pydrake.systems.framework import Context, State, ValueProducer
+from pydrake.systems.framework import Context, State
 
 from afp_drake.controllers._common import ArrayLike, ParameterizedSystem, as_time_step, as_vector
 
@@ -73,17 +72,8 @@ class ForcePi(ParameterizedSystem):
         self._declare_parameter_cache()
         self._integral_index = self.DeclareDiscreteState(1)
 
-        self._error = self.DeclareCacheEntry(
-            description="force error f_d - f",
-            value_producer=ValueProducer(
-                allocate=lambda: Value[object](None), calc=self._calc_error
-            ),
-            prerequisites_of_calc={self._f_d.ticket(), self._f.ticket()},
-        )
         self.DeclareVectorOutputPort("u_f", n, self._calc_u_f)
-        self.DeclareVectorOutputPort(
-            "e_f", 1, self._calc_e_f, prerequisites_of_calc={self._error.ticket()}
-        )
+        self.DeclareVectorOutputPort("e_f", 1, self._calc_e_f)
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._time_step, 0.0, self._update)
 
     @property
@@ -94,24 +84,23 @@ class ForcePi(ParameterizedSystem):
     def time_step(self) -> float:
         return self._time_step
 
-    def _calc_error(self, context: Context, value) -> None:
-        value.set_value(float(self._f_d.Eval(context)[0] - self._f.Eval(context)[0]))
+    def _error(self, context: Context) -> float:
+        return self._f_d.Eval(context)[0] - self._f.Eval(context)[0]
 
     def _calc_u_f(self, context: Context, output) -> None:
         p = self._params(context)
-        e = self._error.Eval(context)
         integral = context.get_discrete_state(self._integral_index).get_value()[0]
-        output.SetFromVector(p.kp * e + p.ki * integral)
+        output.SetFromVector(p.kp * self._error(context) + p.ki * integral)
 
     def _calc_e_f(self, context: Context, output) -> None:
-        output.SetAtIndex(0, self._error.Eval(context))
+        output.SetAtIndex(0, self._error(context))
 
     def _update(self, context: Context, state: State) -> None:
         if self._in_contact.Eval(context)[0] <= 0.5:
             return  # frozen: the unrestricted update starts from a copy of the state
         limit = self._params(context).integral_limit[0]
         integral = context.get_discrete_state(self._integral_index).get_value()[0]
-        integral += self._time_step * self._error.Eval(context)
+        integral += self._time_step * self._error(context)
         integral = min(max(integral, -limit), limit)
         state.get_mutable_discrete_state(self._integral_index).SetAtIndex(0, integral)
 

@@ -144,19 +144,23 @@ class JointPid(ParameterizedSystem):
         return self._anti_windup
 
     def _prepare_parameters(self, p) -> None:
+        # Skip the clips that cannot bind (numpy calls cost ~1 µs each at this size).
+        p.saturates = bool(np.isfinite(p.tau_limit).any())
+        p.clamps = bool(np.isfinite(p.integral_limit).any())
         # 1 / (K_i T_t) of back-calculation; 0 where K_i = 0 (no integral term to unwind).
         ki_tt = p.ki * p.tracking_time
-        p.back_calculation_gain = np.divide(
-            1.0, ki_tt, out=np.zeros_like(ki_tt), where=ki_tt > 0
-        )
+        p.back_calculation_gain = np.divide(1.0, ki_tt, out=np.zeros_like(ki_tt), where=ki_tt > 0)
 
     def _calc_terms(self, context: Context, value) -> None:
         p = self._params(context)
         integral = context.get_discrete_state(self._integral_index).get_value().copy()
         e = self._q_d.Eval(context) - self._q.Eval(context)
         tau = p.kp * e + p.ki * integral + p.kd * (self._v_d.Eval(context) - self._v.Eval(context))
-        tau_sat = np.minimum(np.maximum(tau, -p.tau_limit), p.tau_limit)
-        value.set_value((e, tau, tau_sat, integral))
+        if p.saturates:
+            tau_sat = np.minimum(np.maximum(tau, -p.tau_limit), p.tau_limit)
+        else:
+            tau_sat = tau
+        value.set_value((e, tau, tau_sat, integral, p))
 
     def _calc_tau_pid(self, context: Context, output) -> None:
         output.SetFromVector(self._terms.Eval(context)[2])
@@ -165,14 +169,13 @@ class JointPid(ParameterizedSystem):
         output.SetFromVector(self._terms.Eval(context)[0])
 
     def _update(self, context: Context, state: State) -> None:
-        e, tau, tau_sat, integral = self._terms.Eval(context)
+        e, tau, tau_sat, integral, p = self._terms.Eval(context)
         integral = integral + self._time_step * e
         if self._anti_windup == "clamp":
-            limit = self._params(context).integral_limit
-            integral = np.minimum(np.maximum(integral, -limit), limit)
+            if p.clamps:
+                integral = np.minimum(np.maximum(integral, -p.integral_limit), p.integral_limit)
         elif self._anti_windup == "back_calculation":
-            gain = self._params(context).back_calculation_gain
-            integral += self._time_step * gain * (tau_sat - tau)
+            integral += self._time_step * p.back_calculation_gain * (tau_sat - tau)
         state.get_mutable_discrete_state(self._integral_index).set_value(integral)
 
     def get_integral(self, context: Context) -> np.ndarray:

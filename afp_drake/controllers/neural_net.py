@@ -50,9 +50,12 @@ Update laws (both return the increment ΔW, to be added to the weights):
 
 from __future__ import annotations
 
+import math
+import operator
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.special import expit
 
 N_INPUTS = 9
 N_HIDDEN = 3
@@ -118,8 +121,8 @@ def split_weights(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sigmoid(z: np.ndarray) -> np.ndarray:
-    """σ(z) = 1 / (1 + e^(−z)), computed as ½(1 + tanh(z/2)) (no overflow, one ufunc)."""
-    return 0.5 + 0.5 * np.tanh(0.5 * z)
+    """σ(z) = 1 / (1 + e^(−z)) (scipy's expit: one ufunc call, no overflow)."""
+    return expit(z)
 
 
 def forward(
@@ -136,8 +139,8 @@ def forward(
         h (n, 3) hidden activations, o (n,) output neuron σ(r), tau (n,) the compensation.
     """
     w_hidden, v_out = split_weights(weights)
-    h = sigmoid((w_hidden @ x_aug[:, :, None])[:, :, 0])
-    o = sigmoid((v_out[:, :N_HIDDEN] * h).sum(axis=1) + v_out[:, N_HIDDEN])
+    h = expit((w_hidden @ x_aug[:, :, None])[:, :, 0])
+    o = expit((v_out[:, :N_HIDDEN] * h).sum(axis=1) + v_out[:, N_HIDDEN])
     tau = output_gain * (2.0 * o - 1.0) if activation == "bipolar" else output_gain * o
     return h, o, tau
 
@@ -153,15 +156,10 @@ def _layer_increments(
 ) -> np.ndarray:
     """[δ_j x̃ for each j, δ_o h̃] for output deltas δ_o (n,): the chain rule through r."""
     n = weights.shape[0]
-    _, v_out = split_weights(weights)
-    delta_hidden = delta_out[:, None] * v_out[:, :N_HIDDEN] * h * (1.0 - h)  # eq. (31)
-    increment = np.empty((n, N_WEIGHTS))
-    increment[:, :_N_HIDDEN_WEIGHTS] = (delta_hidden[:, :, None] * x_aug[:, None, :]).reshape(
-        n, _N_HIDDEN_WEIGHTS
-    )
-    increment[:, _N_HIDDEN_WEIGHTS : _N_HIDDEN_WEIGHTS + N_HIDDEN] = delta_out[:, None] * h
-    increment[:, -1] = delta_out
-    return increment
+    delta_out = delta_out[:, None]
+    delta_hidden = delta_out * weights[:, _N_HIDDEN_WEIGHTS:-1] * h * (1.0 - h)  # eq. (31)
+    hidden = (delta_hidden[:, :, None] * x_aug[:, None, :]).reshape(n, _N_HIDDEN_WEIGHTS)
+    return np.concatenate((hidden, delta_out * h, delta_out), axis=1)
 
 
 def backprop_increment(
@@ -180,8 +178,9 @@ def backprop_increment(
     h and o are the forward pass at `weights` and `x_aug` (`forward`); e (n,) the current
     error, plant_sign ĝ (n,), learning_rate α (n,).
     """
-    delta_out = e * plant_sign * output_slope(o, output_gain, activation)  # eq. (28)
-    return learning_rate[:, None] * _layer_increments(weights, x_aug, h, delta_out)
+    # eq. (28); α is folded into δ_o (every increment is linear in δ_o).
+    delta_out = learning_rate * e * plant_sign * output_slope(o, output_gain, activation)
+    return _layer_increments(weights, x_aug, h, delta_out)
 
 
 def lyapunov_increment(
@@ -201,20 +200,62 @@ def lyapunov_increment(
     per unit of s; leakage κ (n,) Lewis's e-modification (0: the paper's law).
     """
     increment = _layer_increments(weights, x_aug, h, plant_sign * s)
-    increment[:, :_N_HIDDEN_WEIGHTS] *= gain_hidden[:, None]
-    increment[:, _N_HIDDEN_WEIGHTS:] *= gain_output[:, None]
-    increment -= (leakage * np.abs(s))[:, None] * _per_layer(weights, gain_hidden, gain_output)
-    return time_step * increment
-
-
-def _per_layer(weights: np.ndarray, gain_hidden: np.ndarray, gain_output: np.ndarray):
-    scaled = weights.copy()
-    scaled[:, :_N_HIDDEN_WEIGHTS] *= gain_hidden[:, None]
-    scaled[:, _N_HIDDEN_WEIGHTS:] *= gain_output[:, None]
-    return scaled
+    if leakage.any():
+        increment -= (leakage * np.abs(s))[:, None] * weights
+    gains = np.concatenate(
+        (
+            np.repeat(gain_hidden[:, None], _N_HIDDEN_WEIGHTS, axis=1),
+            np.repeat(gain_output[:, None], N_HIDDEN + 1, axis=1),
+        ),
+        axis=1,
+    )
+    return time_step * gains * increment
 
 
 def augment(x: np.ndarray | Sequence[float]) -> np.ndarray:
     """[x, 1] along the last axis: the bias input of x̃."""
     x = np.asarray(x, dtype=float)
     return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
+
+
+# --- The same equations for one channel, on Python floats --------------------------------
+# numpy costs about 1 µs a call whatever the size; for a single channel (the force net of
+# the task mode) the ~40 array calls of a step cost several times the arithmetic, and
+# floats are cheaper (drake-notes.md). BackpropCompensator uses these when n = 1; the tests
+# check them against the vectorised functions above.
+
+
+def sigmoid_float(z: float) -> float:
+    """σ(z) for one float, without overflow for large |z|."""
+    if z >= 0.0:
+        return 1.0 / (1.0 + math.exp(-z))
+    ez = math.exp(z)  # also NaN for NaN
+    return ez / (1.0 + ez)
+
+
+def forward_one(
+    w: Sequence[float], x_aug: Sequence[float], output_gain: float, activation: str
+) -> tuple[tuple[float, float, float], float, float]:
+    """`forward` of one channel: w (34 floats), x_aug (10) → ((h1, h2, h3), o, τ_nn)."""
+    h1 = sigmoid_float(sum(map(operator.mul, w[0:10], x_aug)))
+    h2 = sigmoid_float(sum(map(operator.mul, w[10:20], x_aug)))
+    h3 = sigmoid_float(sum(map(operator.mul, w[20:30], x_aug)))
+    o = sigmoid_float(w[30] * h1 + w[31] * h2 + w[32] * h3 + w[33])
+    tau = output_gain * (2.0 * o - 1.0) if activation == "bipolar" else output_gain * o
+    return (h1, h2, h3), o, tau
+
+
+def layer_increments_one(
+    w: Sequence[float], x_aug: Sequence[float], h: Sequence[float], delta_out: float
+) -> list[float]:
+    """`_layer_increments` of one channel: [δ_1 x̃, δ_2 x̃, δ_3 x̃, δ_o h̃] (34 floats)."""
+    h1, h2, h3 = h
+    d1 = delta_out * w[30] * h1 * (1.0 - h1)  # eq. (31)
+    d2 = delta_out * w[31] * h2 * (1.0 - h2)
+    d3 = delta_out * w[32] * h3 * (1.0 - h3)
+    return (
+        [d1 * xi for xi in x_aug]
+        + [d2 * xi for xi in x_aug]
+        + [d3 * xi for xi in x_aug]
+        + [delta_out * h1, delta_out * h2, delta_out * h3, delta_out]
+    )

@@ -73,6 +73,9 @@ class PerturbationSource(ParameterizedSystem):
         self._declare_parameter_cache()
 
         self._zero = np.zeros(3)
+        self._scratch_force = ExternallyAppliedSpatialForce()
+        self._scratch_force.body_index = self._body_index
+        self._scratch_force.p_BoBq_B = self._p_BoBq_B
         time_and_parameters = {self.time_ticket(), self.all_parameters_ticket()}
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
@@ -94,7 +97,10 @@ class PerturbationSource(ParameterizedSystem):
         p.w = float(p.omega[0])
 
     def magnitude(self, context: Context) -> float:
-        """f(t) in N at the time of `context`."""
+        """f(t) in N at the time of `context` (this system's or the root's)."""
+        return self._magnitude(self._own_context(context))
+
+    def _magnitude(self, context: Context) -> float:
         p = self._params(context)
         t = context.get_time()
         if t < p.t_start:
@@ -103,13 +109,15 @@ class PerturbationSource(ParameterizedSystem):
             return p.a * (1.0 - math.sin(p.w * t))
         return p.a * math.sin(p.w * t)
 
+    def _force_W(self, context: Context) -> np.ndarray:
+        return self._magnitude(context) * self._params(context).direction_W
+
     def _calc_f_pert_W(self, context: Context, output) -> None:
-        output.SetFromVector(self.magnitude(context) * self._params(context).direction_W)
+        output.SetFromVector(self._force_W(context))
 
     def _calc_applied_spatial_force(self, context: Context, output) -> None:
-        force = ExternallyAppliedSpatialForce()
-        force.body_index = self._body_index
-        force.p_BoBq_B = self._p_BoBq_B
-        f_W = self.magnitude(context) * self._params(context).direction_W
-        force.F_Bq_W = SpatialForce(tau=self._zero, f=f_W)
+        # The list is copied into the output's C++ value, so one Python object serves as
+        # scratch for every call (and every context).
+        force = self._scratch_force
+        force.F_Bq_W = SpatialForce(tau=self._zero, f=self._force_W(context))
         output.set_value([force])

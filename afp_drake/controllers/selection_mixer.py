@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, ValueProducer
+from scipy.linalg import lapack
 
 from afp_drake.controllers._common import (
     ArrayLike,
@@ -25,18 +26,15 @@ LWA4P_EFFORT_LIMITS = (64.0, 64.0, 64.0, 64.0, 19.0, 19.0)
 DEFAULT_S_TASK = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 
 
-def _selected_rows(J_C: np.ndarray, selected: np.ndarray, damping: float):
-    """(J_sel, M^{-1} R) of the projector S_joint = J_selᵀ M^{-1} R (see selection_projector)."""
-    A = J_C @ J_C.T
-    A.flat[:: A.shape[0] + 1] += damping * damping
-    # Rows `selected` of the damped (J J^T + μ² I)^{-1} J; A is symmetric.
-    R = np.linalg.solve(A, np.eye(A.shape[0])[:, selected]).T @ J_C
-    J_sel = J_C[selected]
-    M = R @ J_sel.T
-    try:
-        return J_sel, np.linalg.solve(M, R)
-    except np.linalg.LinAlgError:  # a selected task direction the arm cannot act on
-        return J_sel, np.linalg.pinv(M) @ R
+def _damped_solve(J_C: np.ndarray, damping_sq_eye: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(J_C J_Cᵀ + μ² I)^{-1} rhs, by one Cholesky solve (LAPACK dposv, ~1 µs; numpy's
+    solve costs 4 µs and pinv 20 µs at this size, drake-notes.md). Falls back to least
+    squares when μ = 0 and J_C is singular (the matrix is then not positive definite)."""
+    A = J_C @ J_C.T + damping_sq_eye
+    _, solution, info = lapack.dposv(A, rhs)
+    if info != 0:
+        solution = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    return solution
 
 
 def selection_projector(
@@ -66,10 +64,16 @@ def selection_projector(
         raise AfpInputError(f"selection_projector: J_C must be 6 x n, got shape {J_C.shape}")
     S_task = as_selection("selection_projector", "S_task", S_task, 6)
     selected = np.flatnonzero(S_task)
+    n = J_C.shape[1]
     if selected.size == 0:
-        return np.zeros((J_C.shape[1], J_C.shape[1]))
-    J_sel, MinvR = _selected_rows(J_C, selected, float(damping))
-    return J_sel.T @ MinvR
+        return np.zeros((n, n))
+    # One solve gives A^{-1} J_C (whose selected rows are R, A being symmetric) and A^{-1} E.
+    E = np.eye(6)[:, selected]
+    solution = _damped_solve(J_C, float(damping) ** 2 * np.eye(6), np.hstack([J_C, E]))
+    R = solution[selected, :n]
+    J_sel = J_C[selected]
+    M = R @ J_sel.T  # = I − μ² (A^{-1})_sel,sel
+    return J_sel.T @ np.linalg.lstsq(M, R, rcond=None)[0]
 
 
 class SelectionMixer(ParameterizedSystem):
@@ -78,7 +82,7 @@ class SelectionMixer(ParameterizedSystem):
     Mode "task" (default, SPEC §3 Decision): the force branch acts along the contact normal,
     τ_f = J_Cᵀ [0, 0, u_f, 0, 0, 0], and S = S_joint(q) = `selection_projector(J_C, S_task,
     damping)`, recomputed every sample from the J_C input. Computed without forming S:
-    τ = τ_q + J_selᵀ (R J_selᵀ)^{-1} R (τ_f − τ_q), one 6 × 6 solve per sample.
+    τ = τ_q + J_selᵀ (R J_selᵀ)^{-1} R (τ_f − τ_q), one 6 × 6 Cholesky solve per sample.
 
     Mode "joint" (paper-literal): S = diag(joint_selection), constant 0/1 over joints, and
     u_f is already a torque per joint (ForcePi with 6 channels, K_pf's diagonal).
@@ -168,6 +172,11 @@ class SelectionMixer(ParameterizedSystem):
         if self._mode == "task":
             p.selected = np.flatnonzero(p.S_task)
             p.damping_value = float(p.damping[0])
+            p.damping_sq = p.damping_value**2
+            p.damping_sq_eye = p.damping_sq * np.eye(6)
+            p.single_axis = int(p.selected[0]) if p.selected.size == 1 else None
+            p.rhs_template = np.hstack([np.zeros((6, 1)), np.eye(6)[:, p.selected]])
+            p.identity_sel = np.eye(p.selected.size)
 
     def _calc_mix(self, context: Context, value) -> None:
         p = self._params(context)
@@ -177,8 +186,19 @@ class SelectionMixer(ParameterizedSystem):
             J_C = self._J_C.Eval(context).reshape(6, self._n)
             tau_f = u_f[0] * J_C[NORMAL_AXIS]  # J_C^T [0, 0, u_f, 0, 0, 0]
             if p.selected.size:
-                J_sel, MinvR = _selected_rows(J_C, p.selected, p.damping_value)
-                tau = tau_q + J_sel.T @ (MinvR @ (tau_f - tau_q))
+                # S (τ_f − τ_q) = J_selᵀ M^{-1} R (τ_f − τ_q) with R z = (A^{-1} J_C z)_sel and
+                # M = I − μ² (A^{-1})_sel,sel: one solve with right-hand sides [J_C z | E].
+                rhs = p.rhs_template.copy()
+                rhs[:, 0] = J_C @ (tau_f - tau_q)
+                solution = _damped_solve(J_C, p.damping_sq_eye, rhs)
+                if p.single_axis is not None:  # the default S_task: the normal only
+                    i = p.single_axis
+                    coefficient = solution[i, 0] / (1.0 - p.damping_sq * solution[i, 1])
+                    tau = tau_q + coefficient * J_C[i]
+                else:
+                    M = p.identity_sel - p.damping_sq * solution[p.selected, 1:]
+                    coefficient = np.linalg.lstsq(M, solution[p.selected, 0], rcond=None)[0]
+                    tau = tau_q + J_C[p.selected].T @ coefficient
             else:
                 tau = tau_q.copy()
         else:
