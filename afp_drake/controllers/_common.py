@@ -42,7 +42,8 @@ def as_vector(
         raise AfpInputError(f"{owner}: {name} must be numbers, got {value!r}") from None
     if array.ndim == 0 and size is not None:
         array = np.full(size, float(array))
-    if array.ndim == 2 and size is not None and array.shape == (size, size):
+    square = array.ndim == 2 and array.shape[0] == array.shape[1]
+    if square and (size is None or array.shape[0] == size):
         # A diagonal matrix is accepted where a per-axis vector is meant (diag(70, 70, …)).
         if np.count_nonzero(array - np.diag(np.diag(array))):
             raise AfpInputError(f"{owner}: {name} must be diagonal, got {array.tolist()}")

@@ -59,9 +59,12 @@ class Bench:
     nn: object | None
 
 
-def build_pid_bench(pid, q_d, v_d, nn=None, disturbance: float = 0.0) -> Bench:
-    """PID (+ optional NN) around the slider. q_d, v_d: output ports or constant floats."""
-    builder = DiagramBuilder()
+def build_pid_bench(
+    pid, q_d, v_d, nn=None, disturbance: float = 0.0, builder: DiagramBuilder | None = None
+) -> Bench:
+    """PID (+ optional NN) around the slider. q_d, v_d: output ports (of systems already in
+    `builder`) or constant floats."""
+    builder = builder or DiagramBuilder()
     plant, q, v = add_slider(builder, disturbance)
     builder.AddSystem(pid)
     builder.Connect(q, pid.GetInputPort("q"))
