@@ -1,0 +1,132 @@
+"""SelectionMixer and selection_projector: projector algebra, the force branch acting only
+along the normal, joint mode, saturation."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from afp_drake.controllers import LWA4P_EFFORT_LIMITS, SelectionMixer, selection_projector
+from afp_drake.errors import AfpInputError
+
+S_NORMAL = (0, 0, 1, 0, 0, 0)
+
+
+def random_jacobian(seed, singular_value_min=None):
+    """A 6 × 6 contact Jacobian (rows v_t, v_b, v_n, ω_t, ω_b, ω_n) of LWA 4P-like size;
+    optionally with its smallest singular value set (near a singularity)."""
+    rng = np.random.default_rng(seed)
+    J = rng.uniform(-0.6, 0.6, (6, 6))
+    J[3:] = rng.uniform(-1.0, 1.0, (3, 6))
+    if singular_value_min is not None:
+        U, s, Vt = np.linalg.svd(J)
+        s[-1] = singular_value_min
+        J = U @ np.diag(s) @ Vt
+    return J
+
+
+CASES = [
+    pytest.param(random_jacobian(0), S_NORMAL, 0.0, id="regular, no damping"),
+    pytest.param(random_jacobian(1), S_NORMAL, 0.01, id="regular, damped"),
+    pytest.param(random_jacobian(2, 1e-4), S_NORMAL, 0.01, id="near-singular, damped"),
+    pytest.param(random_jacobian(3), (0, 0, 1, 1, 1, 0), 0.01, id="normal + tilts"),
+]
+
+
+@pytest.mark.parametrize("J, S_task, damping", CASES)
+def test_projector_is_idempotent_and_complementary(J, S_task, damping):
+    S = selection_projector(J, S_task, damping)
+    identity = np.eye(6)
+    assert_allclose(S @ S, S, atol=1e-10)
+    assert_allclose((identity - S) @ S, 0.0, atol=1e-10)
+    assert np.linalg.matrix_rank(S, tol=1e-8) == int(np.sum(S_task))
+
+
+def test_projector_is_the_spec_formula_without_damping():
+    J = random_jacobian(4)
+    S_task = np.diag(S_NORMAL).astype(float)
+    expected = J.T @ S_task @ np.linalg.inv(J).T  # J_Cᵀ S_task J_C^{+ᵀ}, J_C^+ = J_C^{-1}
+    assert_allclose(selection_projector(J, S_NORMAL, 0.0), expected, atol=1e-12)
+
+
+def mixer_context(dut, tau_q, u_f, J=None):
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("tau_q").FixValue(context, tau_q)
+    dut.GetInputPort("u_f").FixValue(context, np.atleast_1d(u_f))
+    if J is not None:
+        dut.GetInputPort("J_C").FixValue(context, J.ravel())
+    return context
+
+
+@pytest.mark.parametrize("J, S_task, damping", CASES)
+def test_task_mode_is_equation_12_with_the_projector(J, S_task, damping):
+    dut = SelectionMixer("task", effort_limits=[1e6] * 6, S_task=S_task, damping=damping)
+    tau_q = np.array([3.0, -2.0, 1.0, 0.5, -0.2, 0.1])
+    context = mixer_context(dut, tau_q, 7.0, J)
+    S = selection_projector(J, S_task, damping)
+    tau_f = J.T @ np.array([0.0, 0.0, 7.0, 0.0, 0.0, 0.0])
+    expected = (np.eye(6) - S) @ tau_q + S @ tau_f
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), expected, rtol=1e-9, atol=1e-10)
+
+
+@pytest.mark.parametrize("J, S_task, damping", CASES[:3])
+def test_task_mode_force_branch_is_a_pure_normal_wrench(J, S_task, damping):
+    """The force branch alone (τ_q = 0) produces, through τ = J_Cᵀ F, a wrench F along the
+    contact normal only; the position branch alone produces none along it."""
+    dut = SelectionMixer("task", effort_limits=[1e6] * 6, damping=damping)
+    tau = dut.GetOutputPort("tau").Eval(mixer_context(dut, np.zeros(6), 10.0, J))
+    wrench = np.linalg.solve(J.T, tau)
+    tangential = np.delete(wrench, 2)
+    assert np.abs(tangential).max() < 1e-9 * np.linalg.norm(wrench)
+    assert wrench[2] == pytest.approx(10.0, rel=1e-9)
+    if damping == 0.0:
+        tau_q = np.array([3.0, -2.0, 1.0, 0.5, -0.2, 0.1])
+        tau = dut.GetOutputPort("tau").Eval(mixer_context(dut, tau_q, 0.0, J))
+        assert abs(np.linalg.solve(J.T, tau)[2]) < 1e-9 * np.linalg.norm(tau)
+
+
+@pytest.mark.parametrize("selection", [(1, 0, 0, 0, 0, 0), (0, 0, 1, 1, 0, 1), (0,) * 6])
+def test_joint_mode_selects_exactly_the_configured_joints(selection):
+    dut = SelectionMixer("joint", effort_limits=[1e6] * 6, joint_selection=selection)
+    tau_q = np.arange(1.0, 7.0)
+    u_f = -np.arange(10.0, 70.0, 10.0)
+    tau = dut.GetOutputPort("tau").Eval(mixer_context(dut, tau_q, u_f))
+    chosen = np.array(selection, dtype=bool)
+    assert_allclose(tau[chosen], u_f[chosen])
+    assert_allclose(tau[~chosen], tau_q[~chosen])
+
+
+@pytest.mark.parametrize("mode", ["task", "joint"])
+def test_saturation_clips_at_the_effort_limits_and_counts(mode):
+    kwargs = {"joint_selection": (0,) * 6} if mode == "joint" else {"S_task": (0,) * 6}
+    dut = SelectionMixer(mode, **kwargs)
+    tau_q = np.array([100.0, -70.0, 10.0, 64.0, -25.0, 5.0])
+    J = np.eye(6) if mode == "task" else None
+    context = mixer_context(dut, tau_q, 0.0 if mode == "task" else np.zeros(6), J)
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), [64, -64, 10, 64, -19, 5])
+    assert_allclose(dut.GetOutputPort("tau_unsaturated").Eval(context), tau_q)
+    assert dut.GetOutputPort("saturated_joints").Eval(context)[0] == 3.0
+    assert LWA4P_EFFORT_LIMITS == (64.0, 64.0, 64.0, 64.0, 19.0, 19.0)
+
+
+def test_selection_is_a_parameter():
+    dut = SelectionMixer("joint", effort_limits=[1e6] * 6, joint_selection=(0,) * 6)
+    context = mixer_context(dut, np.ones(6), np.full(6, 5.0))
+    dut.set_parameter(context, "joint_selection", [0, 1, 0, 0, 0, 0])
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), [1, 5, 1, 1, 1, 1])
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(mode="hybrid"), "mode"),
+        (dict(effort_limits=[64.0, -1.0]), "effort_limits"),
+        (dict(S_task=(0, 0, 0.5, 0, 0, 0)), "S_task"),
+        (dict(S_task=(0, 0, 1)), "S_task"),
+        (dict(mode="joint"), "mode='joint' needs joint_selection"),
+        (dict(mode="joint", joint_selection=(2, 0, 0, 0, 0, 0)), "joint_selection"),
+        (dict(damping=-0.1), "damping"),
+    ],
+)
+def test_bad_arguments_raise_one_clear_error(kwargs, name):
+    with pytest.raises(AfpInputError, match=f"SelectionMixer: {name}"):
+        SelectionMixer(**kwargs)
