@@ -12,13 +12,12 @@ normal force (10 N + 1 N sine) and a constant contact Jacobian J_C.
 Each block's share is its marginal cost: the full diagram minus the diagram without that
 block, whose outputs are replaced by constant sources of the same size.
 
-Run: .venv/bin/python benchmarks/controllers.py [--seconds 3] [--repeats 3]
+Run: .venv/bin/python benchmarks/controllers.py [--seconds 2] [--repeats 5]
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import numpy as np
@@ -98,7 +97,7 @@ def build(without: str | None = None, controllers: bool = True):
         ),
         "mixer": SelectionMixer("task"),
         "perturbation": PerturbationSource(
-            5.0, plant.GetBodyByName("l5").index(), (0.0, 0.0, 0.05), t_on=0.0
+            5.0, t_on=0.0, body_index=plant.GetBodyByName("l5").index(), p_BoBq_B=(0, 0, 0.05)
         ),
     }
     blocks = {name: builder.AddSystem(s) for name, s in blocks.items() if name != without}
@@ -146,7 +145,8 @@ def build(without: str | None = None, controllers: bool = True):
 
 
 def us_per_step(diagram, seconds: float, repeats: int) -> float:
-    """Median over `repeats` runs of wall µs per simulated 1 ms step."""
+    """Fastest of `repeats` runs, in wall µs per simulated 1 ms step. The fastest, not the
+    median: this machine is a shared VM and other load only ever adds time."""
     samples = []
     for _ in range(repeats):
         simulator = Simulator(diagram)
@@ -155,13 +155,13 @@ def us_per_step(diagram, seconds: float, repeats: int) -> float:
         start = time.perf_counter()
         simulator.AdvanceTo(0.05 + seconds)
         samples.append((time.perf_counter() - start) / (seconds / TIME_STEP) * 1e6)
-    return statistics.median(samples)
+    return min(samples)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=3.0, help="simulated s per run")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per figure (median)")
+    parser.add_argument("--seconds", type=float, default=2.0, help="simulated s per run")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per figure (fastest)")
     args = parser.parse_args(argv)
 
     stub = us_per_step(build(controllers=False), args.seconds, args.repeats)

@@ -271,7 +271,8 @@ class BackpropCompensator(ParameterizedSystem):
         p.plant_sign_float = float(p.plant_sign[0])
         if self._update_rule == "backprop":
             slope = 2.0 if self._activation == "bipolar" else 1.0  # dτ/dr = slope·λ·o(1 − o)
-            p.rate_slope_float = float(slope * p.learning_rate[0] * p.output_gain[0])
+            p.rate_slope = slope * p.learning_rate * p.output_gain
+            p.rate_slope_float = float(p.rate_slope[0])
         else:
             p.sliding_gain_float = float(p.sliding_gain[0])
             p.gain_hidden_float = float(p.gain_hidden[0])
@@ -353,17 +354,10 @@ class BackpropCompensator(ParameterizedSystem):
         )
         if learning and ok.any():
             if self._update_rule == "backprop":
-                increment = nn.backprop_increment(
-                    fw.weights,
-                    fw.x_aug,
-                    fw.h,
-                    fw.o,
-                    fw.e,
-                    plant_sign,
-                    p.output_gain,
-                    p.learning_rate,
-                    self._activation,
-                )
+                # neural_net.backprop_increment with the constants folded: δ_o of eq. (28)
+                # times α is rate_slope e ĝ o(1 − o), rate_slope = α (2)λ.
+                delta_out = p.rate_slope * fw.e * plant_sign * fw.o * (1.0 - fw.o)
+                increment = nn.layer_increments(fw.weights, fw.x_aug, fw.h, delta_out)
             else:
                 s = (fw.e - e_prev) / self._time_step + p.sliding_gain * fw.e
                 increment = nn.lyapunov_increment(

@@ -84,13 +84,20 @@ class ForcePi(ParameterizedSystem):
     def time_step(self) -> float:
         return self._time_step
 
+    def _prepare_parameters(self, p) -> None:
+        p.kp_float, p.ki_float = float(p.kp[0]), float(p.ki[0])
+        p.limit_float = float(p.integral_limit[0])
+
     def _error(self, context: Context) -> float:
         return self._f_d.Eval(context)[0] - self._f.Eval(context)[0]
 
     def _calc_u_f(self, context: Context, output) -> None:
         p = self._params(context)
         integral = context.get_discrete_state(self._integral_index).get_value()[0]
-        output.SetFromVector(p.kp * self._error(context) + p.ki * integral)
+        if self._n == 1:  # floats: numpy's per-call cost dominates at this size
+            output.SetAtIndex(0, p.kp_float * self._error(context) + p.ki_float * integral)
+        else:
+            output.SetFromVector(p.kp * self._error(context) + p.ki * integral)
 
     def _calc_e_f(self, context: Context, output) -> None:
         output.SetAtIndex(0, self._error(context))
@@ -98,7 +105,7 @@ class ForcePi(ParameterizedSystem):
     def _update(self, context: Context, state: State) -> None:
         if self._in_contact.Eval(context)[0] <= 0.5:
             return  # frozen: the unrestricted update starts from a copy of the state
-        limit = self._params(context).integral_limit[0]
+        limit = self._params(context).limit_float
         integral = context.get_discrete_state(self._integral_index).get_value()[0]
         integral += self._time_step * self._error(context)
         integral = min(max(integral, -limit), limit)

@@ -151,10 +151,11 @@ def output_slope(o: np.ndarray, output_gain: np.ndarray, activation: str) -> np.
     return 2.0 * slope if activation == "bipolar" else slope
 
 
-def _layer_increments(
+def layer_increments(
     weights: np.ndarray, x_aug: np.ndarray, h: np.ndarray, delta_out: np.ndarray
 ) -> np.ndarray:
-    """[δ_j x̃ for each j, δ_o h̃] for output deltas δ_o (n,): the chain rule through r."""
+    """[δ_j x̃ for each j, δ_o h̃] for output deltas δ_o (n,): the chain rule through r,
+    δ_j = δ_o v_j h_j (1 − h_j). Shape (n, 34), the weight layout."""
     n = weights.shape[0]
     delta_out = delta_out[:, None]
     delta_hidden = delta_out * weights[:, _N_HIDDEN_WEIGHTS:-1] * h * (1.0 - h)  # eq. (31)
@@ -180,7 +181,7 @@ def backprop_increment(
     """
     # eq. (28); α is folded into δ_o (every increment is linear in δ_o).
     delta_out = learning_rate * e * plant_sign * output_slope(o, output_gain, activation)
-    return _layer_increments(weights, x_aug, h, delta_out)
+    return layer_increments(weights, x_aug, h, delta_out)
 
 
 def lyapunov_increment(
@@ -199,7 +200,7 @@ def lyapunov_increment(
     s (n,) is the sliding variable ė + Λe; gain_output K_W and gain_hidden K_V (n,) in 1/s
     per unit of s; leakage κ (n,) Lewis's e-modification (0: the paper's law).
     """
-    increment = _layer_increments(weights, x_aug, h, plant_sign * s)
+    increment = layer_increments(weights, x_aug, h, plant_sign * s)
     if leakage.any():
         increment -= (leakage * np.abs(s))[:, None] * weights
     gains = np.concatenate(
@@ -248,7 +249,7 @@ def forward_one(
 def layer_increments_one(
     w: Sequence[float], x_aug: Sequence[float], h: Sequence[float], delta_out: float
 ) -> list[float]:
-    """`_layer_increments` of one channel: [δ_1 x̃, δ_2 x̃, δ_3 x̃, δ_o h̃] (34 floats)."""
+    """`layer_increments` of one channel: [δ_1 x̃, δ_2 x̃, δ_3 x̃, δ_o h̃] (34 floats)."""
     h1, h2, h3 = h
     d1 = delta_out * w[30] * h1 * (1.0 - h1)  # eq. (31)
     d2 = delta_out * w[31] * h2 * (1.0 - h2)

@@ -39,32 +39,33 @@ class PerturbationSource(ParameterizedSystem):
     def __init__(
         self,
         amplitude: float,
-        body_index: BodyIndex | int,
-        p_BoBq_B: ArrayLike = (0.0, 0.0, 0.0),
         t_on: float = 0.5,
         form: str = "one_minus_sin",
         omega: float = 0.2,
+        *,
+        body_index: BodyIndex | int,
+        p_BoBq_B: ArrayLike = (0.0, 0.0, 0.0),
         direction_W: ArrayLike = (1.0, 0.0, 1.0),
     ) -> None:
         """
         Args:
             amplitude: A in N (the paper's tests: 0, 1, 5).
-            body_index: the body that receives the force (the AFP head or roller).
-            p_BoBq_B: the application point (the contact point) in that body's frame, m.
             t_on: onset time in s.
             form: "one_minus_sin" or "sin".
             omega: ω in rad/s.
+            body_index: the body that receives the force (the AFP head or roller).
+            p_BoBq_B: the application point (the contact point) in that body's frame, m.
             direction_W: the components that f multiplies, world frame.
         """
         super().__init__()
         owner = type(self).__name__
         self._form = as_choice(owner, "form", form, FORMS)
-        try:
-            self._body_index = BodyIndex(int(body_index))
-        except (TypeError, ValueError):
+        if not isinstance(body_index, BodyIndex | int | np.integer) or isinstance(body_index, bool):
             raise AfpInputError(
-                f"{owner}: body_index must be a BodyIndex, got {body_index!r}"
-            ) from None
+                f"{owner}: body_index must be a BodyIndex (e.g. plant.GetBodyByName(...).index()),"
+                f" got {body_index!r}"
+            )
+        self._body_index = BodyIndex(int(body_index))
         self._p_BoBq_B = as_vector(owner, "p_BoBq_B", p_BoBq_B, 3)
         self._declare_parameter("amplitude", as_vector(owner, "amplitude", amplitude, 1))
         self._declare_parameter("t_on", as_vector(owner, "t_on", t_on, 1, nonnegative=True))
@@ -98,11 +99,10 @@ class PerturbationSource(ParameterizedSystem):
 
     def magnitude(self, context: Context) -> float:
         """f(t) in N at the time of `context` (this system's or the root's)."""
-        return self._magnitude(self._own_context(context))
+        own = self._own_context(context)
+        return self._magnitude(self._params(own), own.get_time())
 
-    def _magnitude(self, context: Context) -> float:
-        p = self._params(context)
-        t = context.get_time()
+    def _magnitude(self, p, t: float) -> float:
         if t < p.t_start:
             return 0.0
         if self._form == "one_minus_sin":
@@ -110,7 +110,8 @@ class PerturbationSource(ParameterizedSystem):
         return p.a * math.sin(p.w * t)
 
     def _force_W(self, context: Context) -> np.ndarray:
-        return self._magnitude(context) * self._params(context).direction_W
+        p = self._params(context)
+        return self._magnitude(p, context.get_time()) * p.direction_W
 
     def _calc_f_pert_W(self, context: Context, output) -> None:
         output.SetFromVector(self._force_W(context))

@@ -152,7 +152,7 @@ def test_lyapunov_increment_by_hand_with_leakage(net):
 def test_single_channel_float_path_equals_the_vectorised_one(net, activation):
     weights, x_aug, gain = net
     h, o, tau = nn.forward(weights, x_aug, gain, activation)
-    increment = nn._layer_increments(weights, x_aug, h, np.full(N_CHANNELS, 0.37))
+    increment = nn.layer_increments(weights, x_aug, h, np.full(N_CHANNELS, 0.37))
     for c in range(N_CHANNELS):
         h_c, o_c, tau_c = nn.forward_one(
             weights[c].tolist(), x_aug[c].tolist(), gain[c], activation

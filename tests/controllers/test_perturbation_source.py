@@ -56,7 +56,7 @@ def test_plant_applies_it_at_the_given_point():
     dut = builder.AddSystem(
         PerturbationSource(
             1.0,
-            box.index(),
+            body_index=box.index(),
             p_BoBq_B=(0.0, 0.0, 0.1),
             t_on=0.1,
             omega=0.0,
@@ -83,6 +83,7 @@ def test_plant_applies_it_at_the_given_point():
         (dict(t_on=-1.0), "t_on"),
         (dict(p_BoBq_B=(0.0, 0.0)), "p_BoBq_B"),
         (dict(body_index="roller"), "body_index"),
+        (dict(body_index=0.5), "body_index"),
         (dict(amplitude=np.nan), "amplitude"),
     ],
 )
