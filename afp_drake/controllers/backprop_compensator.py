@@ -79,6 +79,16 @@ class BackpropCompensator(ParameterizedSystem):
     stops learning and its `diverged` flag is 1, until `reset`. Its weights keep the last
     value that passed the check, for inspection. τ_nn is never non-finite.
 
+    Tuning the backprop law. While v̄ is small, learning acts on the loop like an extra
+    integral gain K_nn ≈ α (dτ/dr)² (1 + Σ_j h_j²) / t_s ≈ 0.44 α λ² / t_s (bipolar, h ≈ ½),
+    in units of u_c per unit of e per second. A joint PID (K_p, K_d) on inertia m stays
+    stable while K_nn ≲ K_p K_d / m (Routh, 3rd order): with the paper's K_p = 70, K_d = 30
+    on 1 kg·m², α ≲ 0.05 for λ = 10 N·m; the paper's α = 0.5 needs λ ≲ 3 N·m there, and
+    with α = 0.5, λ = 10 the loop rings (measured, tests/controllers). Scale α by 1/λ².
+
+    One channel (n = 1, the task-mode force net) runs the same equations on Python floats
+    (neural_net.forward_one, layer_increments_one): numpy's ~1 µs per call dominates there.
+
     Input ports:
         x_d (n): desired signal (rad for joints, N for force).
         x (n): measured signal, same units.
