@@ -205,7 +205,7 @@ class SelectionMixer(ParameterizedSystem):
             tau = tau_q + p.joint_selection * (u_f - tau_q)
         limits = p.effort_limits
         tau_sat = np.minimum(np.maximum(tau, -limits), limits)
-        value.set_value((tau_sat, tau, float(np.count_nonzero(tau_sat != tau))))
+        value.set_value((tau_sat, tau))
 
     def _calc_tau(self, context: Context, output) -> None:
         output.SetFromVector(self._mix.Eval(context)[0])
@@ -214,4 +214,5 @@ class SelectionMixer(ParameterizedSystem):
         output.SetFromVector(self._mix.Eval(context)[1])
 
     def _calc_saturated_joints(self, context: Context, output) -> None:
-        output.SetAtIndex(0, self._mix.Eval(context)[2])
+        tau_sat, tau = self._mix.Eval(context)
+        output.SetAtIndex(0, float(np.count_nonzero(tau_sat != tau)))
