@@ -9,8 +9,11 @@ normal force (10 N + 1 N sine) and a constant contact Jacobian J_C.
 
     controller cost = (full diagram) − (stub cell alone, its inputs held constant)
 
-Each block's share is its marginal cost: the full diagram minus the diagram without that
-block, whose outputs are replaced by constant sources of the same size.
+Each block's share is printed two ways: its marginal cost (the full diagram minus the
+diagram without that block, whose outputs are replaced by constant sources of the same
+size), and the Python time spent inside its own calc and update callbacks (exclusive of
+the other blocks' callbacks they trigger; the rest is Drake's C++ event handling,
+port and cache plumbing and the plant).
 
 Run: .venv/bin/python benchmarks/controllers.py [--seconds 2] [--repeats 5]
 """
@@ -158,6 +161,66 @@ def us_per_step(diagram, seconds: float, repeats: int) -> float:
     return min(samples)
 
 
+def callback_times(seconds: float, repeats: int) -> tuple[float, dict[str, float]]:
+    """µs per step inside each block's callbacks (exclusive), in the fastest of `repeats`.
+
+    Wraps the calc/update methods of the block classes for the duration of the call (the
+    systems bind them at construction), so it builds its own diagram.
+    """
+    classes = {
+        "pid": JointPid,
+        "pi": ForcePi,
+        "nn": BackpropCompensator,
+        "contact": ContactState,
+        "mixer": SelectionMixer,
+        "perturbation": PerturbationSource,
+    }
+    spent: dict[str, float] = {}
+    stack: list[float] = []
+    originals = []
+
+    def wrap(cls, name, label):
+        method = getattr(cls, name)
+
+        def timed(self, *args):
+            key = (
+                f"{label}_{'q' if getattr(self, '_n', 0) > 1 else 'f'}" if label == "nn" else label
+            )
+            stack.append(0.0)
+            start = time.perf_counter()
+            try:
+                return method(self, *args)
+            finally:
+                elapsed = time.perf_counter() - start
+                spent[key] = spent.get(key, 0.0) + elapsed - stack.pop()
+                if stack:
+                    stack[-1] += elapsed
+
+        originals.append((cls, name, method))
+        setattr(cls, name, timed)
+
+    for label, cls in classes.items():
+        for name in list(vars(cls)):
+            if name.startswith("_calc_") or name.startswith("_update"):
+                wrap(cls, name, label)
+    try:
+        best = None
+        for _ in range(repeats):
+            simulator = Simulator(build())
+            simulator.AdvanceTo(0.05)
+            spent.clear()
+            start = time.perf_counter()
+            simulator.AdvanceTo(0.05 + seconds)
+            total = (time.perf_counter() - start) / (seconds / TIME_STEP) * 1e6
+            if best is None or total < best[0]:
+                steps = seconds / TIME_STEP
+                best = (total, {k: v / steps * 1e6 for k, v in spent.items()})
+    finally:
+        for cls, name, method in originals:
+            setattr(cls, name, method)
+    return best
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="simulated s per run")
@@ -176,6 +239,15 @@ def main(argv: list[str] | None = None) -> int:
         shares[block] = full - us_per_step(build(without=block), args.seconds, args.repeats)
         print(f"  {block:13s} {shares[block]:6.1f} us  ({100 * shares[block] / total:4.0f} %)")
     print(f"  {'sum':13s} {sum(shares.values()):6.1f} us")
+    total_timed, inside = callback_times(args.seconds, args.repeats)
+    print(
+        f"Python time inside each block's callbacks (exclusive; the run with timers took "
+        f"{total_timed:.1f} us/step):"
+    )
+    for block in BLOCKS:
+        print(f"  {block:13s} {inside.get(block, 0.0):6.1f} us")
+    rest = total_timed - sum(inside.values())
+    print(f"  {'rest':13s} {rest:6.1f} us  (Drake C++ events/ports/caches, plant, timers)")
     print("PASS" if total <= TARGET_US else "FAIL", f"{total:.1f} us vs target {TARGET_US:.0f} us")
     return 0
 
