@@ -1,0 +1,218 @@
+"""Selection-matrix mixing of the position and force branches, then torque saturation
+(paper eq. 12; SPEC §3 "Selection-matrix mixer")."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import Context, ValueProducer
+from scipy.linalg import lapack
+
+from afp_drake.controllers._common import (
+    ArrayLike,
+    ParameterizedSystem,
+    as_choice,
+    as_selection,
+    as_vector,
+)
+from afp_drake.errors import AfpInputError
+
+MODES = ("task", "joint")
+#: Task-frame axes, rows of J_C and entries of S_task: translation first, then rotation.
+TASK_AXES = ("v_t", "v_b", "v_n", "w_t", "w_b", "w_n")
+NORMAL_AXIS = 2
+#: LWA 4P effort limits (N·m), SPEC §2 / lwa4p-parameters.md.
+LWA4P_EFFORT_LIMITS = (64.0, 64.0, 64.0, 64.0, 19.0, 19.0)
+DEFAULT_S_TASK = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+
+
+def _damped_solve(J_C: np.ndarray, damping_sq_eye: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(J_C J_Cᵀ + μ² I)^{-1} rhs, by one Cholesky solve (LAPACK dposv, ~1 µs; numpy's
+    solve costs 4 µs and pinv 20 µs at this size, drake-notes.md). Falls back to least
+    squares when μ = 0 and J_C is singular (the matrix is then not positive definite)."""
+    A = J_C @ J_C.T + damping_sq_eye
+    _, solution, info = lapack.dposv(A, rhs)
+    if info != 0:
+        solution = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    return solution
+
+
+def selection_projector(
+    J_C: np.ndarray, S_task: ArrayLike = DEFAULT_S_TASK, damping: float = 0.01
+) -> np.ndarray:
+    """The joint-space selection matrix S_joint(q) of the task mode (SPEC §3), (n × n).
+
+    SPEC: S_joint = J_Cᵀ S_task J_C^{+ᵀ}. With J_sel the rows of J_C that S_task selects
+    and R the same rows of the damped pseudo-inverse transpose (J_C J_Cᵀ + μ² I)^{-1} J_C,
+    this function returns
+
+        S_joint = J_selᵀ (R J_selᵀ)^{-1} R
+
+    For μ = 0 and an invertible J_C, R J_selᵀ = I and this is exactly the SPEC formula.
+    For μ > 0 the factor (R J_selᵀ)^{-1} (close to I away from singularities) keeps S_joint
+    an exact projector, S² = S, whose range is the torques J_selᵀ λ that produce a wrench
+    only along the selected axes, so a force command J_Cᵀ [0, 0, f, 0, 0, 0] passes
+    through unchanged and (I − S) S = 0 holds near singularities too.
+
+    Args:
+        J_C: (6 × n) contact-frame Jacobian in the task frame, rows TASK_AXES.
+        S_task: 6 diagonal entries 0/1 (or a diagonal matrix), default diag(0,0,1,0,0,0).
+        damping: μ of the damped pseudo-inverse, in the units of J_C's entries.
+    """
+    J_C = np.asarray(J_C, dtype=float)
+    if J_C.ndim != 2 or J_C.shape[0] != 6:
+        raise AfpInputError(f"selection_projector: J_C must be 6 x n, got shape {J_C.shape}")
+    S_task = as_selection("selection_projector", "S_task", S_task, 6)
+    selected = np.flatnonzero(S_task)
+    n = J_C.shape[1]
+    if selected.size == 0:
+        return np.zeros((n, n))
+    # One solve gives A^{-1} J_C (whose selected rows are R, A being symmetric) and A^{-1} E.
+    E = np.eye(6)[:, selected]
+    solution = _damped_solve(J_C, float(damping) ** 2 * np.eye(6), np.hstack([J_C, E]))
+    R = solution[selected, :n]
+    J_sel = J_C[selected]
+    M = R @ J_sel.T  # = I − μ² (A^{-1})_sel,sel
+    return J_sel.T @ np.linalg.lstsq(M, R, rcond=None)[0]
+
+
+class SelectionMixer(ParameterizedSystem):
+    """Hybrid mixing τ = (I − S) τ_q + S τ_f (paper eq. 12), then saturation at the limits.
+
+    Mode "task" (default, SPEC §3 Decision): the force branch acts along the contact normal,
+    τ_f = J_Cᵀ [0, 0, u_f, 0, 0, 0], and S = S_joint(q) = `selection_projector(J_C, S_task,
+    damping)`, recomputed every sample from the J_C input. Computed without forming S:
+    τ = τ_q + J_selᵀ (R J_selᵀ)^{-1} R (τ_f − τ_q), one 6 × 6 Cholesky solve per sample.
+
+    Mode "joint" (paper-literal): S = diag(joint_selection), constant 0/1 over joints, and
+    u_f is already a torque per joint (ForcePi with 6 channels, K_pf's diagonal).
+
+    Direct feedthrough of every input (no state, no update event).
+
+    Input ports:
+        tau_q (n, N·m): position branch τ_pid + τ_nn_q.
+        u_f: force branch; task mode (1, N): the force along the normal, τ_pi + τ_nn_f;
+            joint mode (n, N·m).
+        J_C (task mode only, 6·n, row-major 6 × n): Jacobian of the roller contact frame
+            expressed in the task frame, rows [v_t, v_b, v_n, ω_t, ω_b, ω_n] (m/rad for the
+            translational rows, 1 for the rotational ones).
+    Output ports:
+        tau (n, N·m): saturated at ±effort_limits, for the plant's actuation input.
+        tau_unsaturated (n, N·m): the mix before saturation.
+        saturated_joints (1): number of joints clipped this sample.
+    Numeric parameters:
+        effort_limits (n, N·m); task mode: S_task (6, 0/1), damping (1, units of J_C);
+        joint mode: joint_selection (n, 0/1).
+    """
+
+    def __init__(
+        self,
+        mode: str = "task",
+        effort_limits: ArrayLike = LWA4P_EFFORT_LIMITS,
+        S_task: ArrayLike = DEFAULT_S_TASK,
+        joint_selection: ArrayLike | None = None,
+        damping: float = 0.01,
+    ) -> None:
+        """
+        Args:
+            mode: "task" or "joint".
+            effort_limits: |τ| limits per joint (N·m); n = len(effort_limits). Default LWA 4P.
+            S_task: task mode: the 6 diagonal entries (or a diagonal matrix) of S_task.
+            joint_selection: joint mode: the n diagonal entries (0/1) of S; required there.
+            damping: task mode: μ of the damped pseudo-inverse.
+        """
+        super().__init__()
+        owner = type(self).__name__
+        self._mode = as_choice(owner, "mode", mode, MODES)
+        effort_limits = as_vector(owner, "effort_limits", effort_limits, positive=True)
+        n = effort_limits.size
+        self._n = n
+        self._tau_q = self.DeclareVectorInputPort("tau_q", n)
+        self._declare_parameter("effort_limits", effort_limits)
+        if self._mode == "task":
+            self._declare_parameter("S_task", as_selection(owner, "S_task", S_task, 6))
+            self._declare_parameter(
+                "damping", as_vector(owner, "damping", damping, 1, nonnegative=True)
+            )
+            self._u_f = self.DeclareVectorInputPort("u_f", 1)
+            self._J_C = self.DeclareVectorInputPort("J_C", 6 * n)
+        else:
+            if joint_selection is None:
+                raise AfpInputError(
+                    f"{owner}: mode='joint' needs joint_selection ({n} entries of 0 or 1)"
+                )
+            self._declare_parameter(
+                "joint_selection", as_selection(owner, "joint_selection", joint_selection, n)
+            )
+            self._u_f = self.DeclareVectorInputPort("u_f", n)
+        self._declare_parameter_cache()
+
+        self._mix = self.DeclareCacheEntry(
+            description="mixed torques (tau, tau_unsaturated, saturated_joints)",
+            value_producer=ValueProducer(allocate=lambda: Value[object](None), calc=self._calc_mix),
+        )
+        ticket = {self._mix.ticket()}
+        self.DeclareVectorOutputPort("tau", n, self._calc_tau, prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "tau_unsaturated", n, self._calc_tau_unsaturated, prerequisites_of_calc=ticket
+        )
+        self.DeclareVectorOutputPort(
+            "saturated_joints", 1, self._calc_saturated_joints, prerequisites_of_calc=ticket
+        )
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    @property
+    def num_joints(self) -> int:
+        return self._n
+
+    def _prepare_parameters(self, p) -> None:
+        if self._mode == "task":
+            p.selected = np.flatnonzero(p.S_task)
+            p.damping_value = float(p.damping[0])
+            p.damping_sq = p.damping_value**2
+            p.damping_sq_eye = p.damping_sq * np.eye(6)
+            p.single_axis = int(p.selected[0]) if p.selected.size == 1 else None
+            p.rhs_template = np.hstack([np.zeros((6, 1)), np.eye(6)[:, p.selected]])
+            p.identity_sel = np.eye(p.selected.size)
+
+    def _calc_mix(self, context: Context, value) -> None:
+        p = self._params(context)
+        tau_q = self._tau_q.Eval(context)
+        u_f = self._u_f.Eval(context)
+        if self._mode == "task":
+            J_C = self._J_C.Eval(context).reshape(6, self._n)
+            tau_f = u_f[0] * J_C[NORMAL_AXIS]  # J_C^T [0, 0, u_f, 0, 0, 0]
+            if p.selected.size:
+                # S (τ_f − τ_q) = J_selᵀ M^{-1} R (τ_f − τ_q) with R z = (A^{-1} J_C z)_sel and
+                # M = I − μ² (A^{-1})_sel,sel: one solve with right-hand sides [J_C z | E].
+                rhs = p.rhs_template.copy()
+                rhs[:, 0] = J_C @ (tau_f - tau_q)
+                solution = _damped_solve(J_C, p.damping_sq_eye, rhs)
+                if p.single_axis is not None:  # the default S_task: the normal only
+                    i = p.single_axis
+                    coefficient = solution[i, 0] / (1.0 - p.damping_sq * solution[i, 1])
+                    tau = tau_q + coefficient * J_C[i]
+                else:
+                    M = p.identity_sel - p.damping_sq * solution[p.selected, 1:]
+                    coefficient = np.linalg.lstsq(M, solution[p.selected, 0], rcond=None)[0]
+                    tau = tau_q + J_C[p.selected].T @ coefficient
+            else:
+                tau = tau_q.copy()
+        else:
+            tau = tau_q + p.joint_selection * (u_f - tau_q)
+        limits = p.effort_limits
+        tau_sat = np.minimum(np.maximum(tau, -limits), limits)
+        value.set_value((tau_sat, tau))
+
+    def _calc_tau(self, context: Context, output) -> None:
+        output.SetFromVector(self._mix.Eval(context)[0])
+
+    def _calc_tau_unsaturated(self, context: Context, output) -> None:
+        output.SetFromVector(self._mix.Eval(context)[1])
+
+    def _calc_saturated_joints(self, context: Context, output) -> None:
+        tau_sat, tau = self._mix.Eval(context)
+        output.SetAtIndex(0, float(np.count_nonzero(tau_sat != tau)))
