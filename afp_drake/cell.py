@@ -17,9 +17,8 @@ sensor's tool face), H head body, C roller contact frame (on the roller's surfac
 x feed direction, y roller axle, z tool axis into the part), P part.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
@@ -52,9 +51,10 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake import MODELS_DIR
+from afp_drake import MODELS_DIR, PROJECT_ROOT
 from afp_drake.errors import AfpInputError
 from afp_drake.mesh_io import PartMesh, load_part_mesh, obj_for_drake
+from afp_drake.workpiece import PartPlacement
 
 ARM_URDF = MODELS_DIR / "lwa4p.urdf"
 HEAD_URDF = MODELS_DIR / "afp_head.urdf"
@@ -90,16 +90,15 @@ class RollerConfig:
 
 @dataclass
 class PartConfig:
-    """The part laid on: an STL (binary or ASCII) placed at X_WP = (translation, rpy).
+    """The part laid on: an STL (binary or ASCII) at the pose `placement` (X_WP).
 
-    An empty `stl` means no part. `units` is "auto" (millimetres if the largest extent
-    exceeds 20), "m" or "mm".
+    An empty `stl` means no part; a relative path is taken from the project root.
+    `units` is "auto" (millimetres if the largest extent exceeds 20), "m" or "mm".
     """
 
     stl: str = ""
     units: str = "auto"
-    translation: list[float] = field(default_factory=lambda: [0.45, 0.0, 0.206])  # m
-    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad
+    placement: PartPlacement = field(default_factory=PartPlacement)
     mu_static: float = 0.3
     mu_dynamic: float = 0.3
     hunt_crossley_dissipation: float = 5.0  # s/m
@@ -169,11 +168,15 @@ def validate_cell_config(config: CellConfig) -> None:
         raise AfpInputError(
             f"cell.roller.mu_dynamic = {r.mu_dynamic} exceeds mu_static = {r.mu_static}"
         )
-    p = config.part
-    if len(p.translation) != 3 or len(p.rpy) != 3:
+    pl = config.part.placement
+    if (
+        len(pl.p_WP) != 3
+        or len(pl.rpy_WP_deg) != 3
+        or not np.isfinite(pl.p_WP + pl.rpy_WP_deg).all()
+    ):
         raise AfpInputError(
-            f"cell.part.translation and cell.part.rpy need 3 values each "
-            f"(got {len(p.translation)} and {len(p.rpy)})"
+            f"cell.part.placement: p_WP and rpy_WP_deg need 3 finite values each "
+            f"(got {pl.p_WP} and {pl.rpy_WP_deg})"
         )
     if config.joint_damping and (
         len(config.joint_damping) != 6 or any(d < 0 for d in config.joint_damping)
@@ -183,9 +186,10 @@ def validate_cell_config(config: CellConfig) -> None:
         )
 
 
-def part_pose(part: PartConfig) -> RigidTransform:
-    """X_WP from the part's translation (m) and roll-pitch-yaw (rad)."""
-    return RigidTransform(RollPitchYaw(*part.rpy), np.asarray(part.translation, dtype=float))
+def part_stl_path(part: PartConfig) -> Path:
+    """The part file; relative paths are taken from the project root."""
+    path = Path(part.stl)
+    return path if path.is_absolute() else PROJECT_ROOT / path
 
 
 def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> CellHandles:
@@ -195,7 +199,7 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
     part_mesh = None
     if config.part.stl:
         # Load and check the part before building anything: bad input fails first.
-        part_mesh = load_part_mesh(config.part.stl, units=config.part.units)
+        part_mesh = load_part_mesh(part_stl_path(config.part), units=config.part.units)
 
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(
@@ -221,7 +225,7 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
         ft_weld = plant.GetJointByName(FT_WELD_JOINT, head)
         sensor_frame = ft_weld.frame_on_child()
 
-    X_WP = part_pose(config.part)
+    X_WP = config.part.placement.X_WP()
     part = None
     if part_mesh is not None:
         part = add_rigid_part(plant, part_mesh, X_WP, config.part)

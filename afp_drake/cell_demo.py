@@ -33,6 +33,7 @@ from afp_drake.cell import CellConfig, CellHandles, PartConfig, add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor
 from afp_drake.kinematics import R_WC_from_normal_tangent, solve_tool_pose
+from afp_drake.workpiece import PartPlacement
 
 #: An elbow-up, tool-down configuration: the seed for pressing near (0.45, 0, 0.2).
 Q_SEED_TOOL_DOWN = np.array([0.0, 0.5, 1.5, 0.0, 1.0, 0.0])
@@ -157,7 +158,9 @@ def _run_cli(args: argparse.Namespace) -> int:
     else:
         cache = PROJECT_ROOT / "cache"
         cache.mkdir(exist_ok=True)
-        part = PartConfig(stl=make_plate_stl(cache / "plate.stl"), translation=[0.45, 0, 0.2])
+        part = PartConfig(
+            stl=make_plate_stl(cache / "plate.stl"), placement=PartPlacement(p_WP=[0.45, 0, 0.2])
+        )
         p_WQ, n_W = np.array([0.45, 0.0, 0.2]), np.array([0.0, 0.0, 1.0])
     demo = build_press_demo(part, p_WQ, n_W, np.array([-1.0, 0.0, 0.0]), args.force)
     out = run_press(demo, args.duration)

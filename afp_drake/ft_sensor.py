@@ -12,8 +12,6 @@ tool:
 In transients the tool's inertia forces remain in the reading, as on a real sensor.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 
 import numpy as np

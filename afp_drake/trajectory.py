@@ -17,8 +17,6 @@ Unreachable points fail with one `AfpInputError` naming the course, the point in
 position and how far it is out of reach.
 """
 
-from __future__ import annotations
-
 import time
 from dataclasses import dataclass, field
 

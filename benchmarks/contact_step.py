@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from afp_drake import DATA_DIR  # noqa: E402
 from afp_drake.cell import CellConfig, PartConfig, RollerConfig  # noqa: E402
 from afp_drake.cell_demo import build_press_demo, contact_force_W, make_plate_stl  # noqa: E402
+from afp_drake.workpiece import PartPlacement  # noqa: E402
 
 
 def time_steps(demo, settle=0.5, window=1.0, repeats=3):
@@ -60,7 +61,7 @@ def main() -> None:
 
     tmp = Path(tempfile.mkdtemp())
     plate = make_plate_stl(tmp / "plate.stl")
-    plate_part = PartConfig(stl=plate, translation=[0.45, 0, 0.2])
+    plate_part = PartConfig(stl=plate, placement=PartPlacement(p_WP=[0.45, 0, 0.2]))
     cases = [("plate", plate_part, [0.45, 0, 0.2], [0, 0, 1])]
     blade = DATA_DIR / "blade_section.stl"
     if blade.exists():

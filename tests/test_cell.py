@@ -32,6 +32,7 @@ from afp_drake.cell import (
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig
 from afp_drake.mesh_io import load_part_mesh
+from afp_drake.workpiece import PartPlacement
 
 HALF_PI = np.pi / 2
 
@@ -142,7 +143,10 @@ def test_j2_gravity_torque_horizontal_arm(bare_arm):
 def test_cell_with_head_and_part(plate_stl):
     builder = DiagramBuilder()
     cell = add_afp_cell(
-        builder, CellConfig(part=PartConfig(stl=str(plate_stl), translation=[0.4, 0, 0.1]))
+        builder,
+        CellConfig(
+            part=PartConfig(stl=str(plate_stl), placement=PartPlacement(p_WP=[0.4, 0, 0.1]))
+        ),
     )
     plant = cell.plant
     assert plant.num_positions() == 6, "head and part add no degrees of freedom"

@@ -1,0 +1,281 @@
+"""Run configuration as data: dataclasses that load from and save to YAML with Drake's
+typed YAML (`yaml_load_typed` / `yaml_dump_typed`), the paper's values as defaults, and
+one preset per scenario / test / controller (SPEC §5, issue 6).
+
+    config = preset("II", test=3, controller="pid-nn")
+    save_config(config, "run/config.yaml")
+    config = load_config("run/config.yaml")
+
+`validate_config` checks every field before anything is built; each problem raises one
+`AfpInputError` that names the field and what would be valid.
+"""
+
+# No `from __future__ import annotations`: Drake's YAML loader reads the field types at
+# run time and needs them as types, not strings.
+import copy
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from afp_drake.cell import CellConfig, PartConfig, part_stl_path, validate_cell_config
+from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCALE
+from afp_drake.errors import AfpInputError
+from afp_drake.ft_sensor import FtSensorConfig
+from afp_drake.trajectory import TrajectoryConfig
+from afp_drake.workpiece import SCENARIO_COURSES
+
+CONTROLLERS = ("pid", "pid-nn")
+SCENARIOS = ("I", "II")
+TESTS = (1, 2, 3)
+#: Scenario II perturbation amplitude per test (SPEC §2: A ∈ {0, 1, 5} N).
+TEST_AMPLITUDE_N = {1: 0.0, 2: 1.0, 3: 5.0}
+#: The paper's initial tool positions (SPEC §5), m.
+PAPER_INITIAL_POSITION = {"I": [0.40, 0.20, 0.32], "II": [0.40, 0.10, 0.45]}
+#: The paper's initial position errors, m (reported against ours).
+PAPER_INITIAL_ERROR = {"I": 0.004357, "II": 0.167486}
+#: The bundled blade, relative to the project root (so config.yaml is portable).
+BLADE_STL_REL = "data/blade_section.stl"
+
+
+@dataclass
+class PidConfig:
+    """Joint PID (SPEC §3), paper gains. anti_windup: "clamp", "back_calculation", "none"."""
+
+    kp: list[float] = field(default_factory=lambda: [70.0, 70.0, 40.0, 40.0, 40.0, 40.0])
+    ki: list[float] = field(default_factory=lambda: [0.5] * 6)
+    kd: list[float] = field(default_factory=lambda: [30.0] * 6)
+    anti_windup: str = "clamp"
+
+
+@dataclass
+class ForcePiConfig:
+    """Force PI (SPEC §3). In task mode one channel: a force along the normal (N per N);
+    in joint mode one gain per joint (N·m per N, the paper's diag(90, 90, 60, 60, 60, 60)
+    and 0.2)."""
+
+    kp: list[float] = field(default_factory=lambda: [1.0])
+    ki: list[float] = field(default_factory=lambda: [0.2])
+    integral_limit: float = 100.0  # N·s
+
+
+@dataclass
+class NnConfig:
+    """One BackpropCompensator (SPEC §3): λ (output_gain), α or β (learning_rate)."""
+
+    output_gain: list[float] = field(default_factory=lambda: [10.0] * 6)
+    learning_rate: list[float] = field(default_factory=lambda: [0.5] * 6)
+    activation: str = "bipolar"
+    update_rule: str = "backprop"
+    input_scale: list[float] = field(default_factory=lambda: list(JOINT_INPUT_SCALE))
+    estimate_plant_sign: bool = False
+    weight_bound: float = 100.0
+    seed: int = 0
+
+
+@dataclass
+class ControllerConfig:
+    """The hybrid controller: PID (+ NN) on joints, PI (+ NN) on force, mixed by S."""
+
+    type: str = "pid-nn"  # "pid" (PID/PI baseline) or "pid-nn"
+    f_d: float = 10.0  # N, desired normal force
+    selection_mode: str = "task"  # "task" or "joint" (paper-literal)
+    #: joint mode only: 1 for the joints under force control.
+    joint_selection: list[float] = field(default_factory=lambda: [0.0, 1.0, 1.0, 0.0, 1.0, 0.0])
+    mixer_damping: float = 0.01
+    #: Feed-forward gravity compensation g(q) of arm + head (see README: the PID alone
+    #: would sag 0.4 rad on J2 under the paper's gains).
+    gravity_compensation: bool = True
+    contact_f_on: float = 1.0  # N, contact detected above
+    contact_f_off: float = 0.5  # N, contact lost below
+    pid: PidConfig = field(default_factory=PidConfig)
+    force_pi: ForcePiConfig = field(default_factory=ForcePiConfig)
+    nn_position: NnConfig = field(default_factory=NnConfig)
+    nn_force: NnConfig = field(
+        default_factory=lambda: NnConfig(
+            output_gain=[5.0], learning_rate=[0.5], input_scale=list(FORCE_INPUT_SCALE)
+        )
+    )
+
+
+@dataclass
+class PerturbationConfig:
+    """External wrench at the contact point (SPEC §2): F = A·(1 − sin ωt)·direction."""
+
+    amplitude: float = 0.0  # N
+    t_on: float = 0.5  # s
+    form: str = "one_minus_sin"  # or "sin"
+    omega: float = 0.2  # rad/s
+    direction_W: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0])
+
+
+@dataclass
+class ScenarioConfig:
+    """What is run: the paper's scenario and test, its courses and its start."""
+
+    name: str = "II"
+    test: int = 1
+    #: Scenario course labels (T1-T6, see workpiece.SCENARIO_COURSES).
+    courses: list[str] = field(default_factory=lambda: ["T1"])
+    #: Initial tool position (m); the orientation is the tool normal at the first course start.
+    initial_position: list[float] = field(
+        default_factory=lambda: list(PAPER_INITIAL_POSITION["II"])
+    )
+    #: "paper": q_d starts on the course and the robot at the initial pose (the free motion
+    #: is the response to the initial error); "planned": a smooth approach in q_d.
+    approach: str = "paper"
+    #: Run length (s). 0: the approach plus one pass of the courses. Longer: the courses
+    #: are run back and forth until then (the paper's 200 s).
+    duration: float = 0.0
+    #: Hold q_d at the start this long (s) before the courses.
+    hold_at_start: float = 0.0
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+
+
+@dataclass
+class SimulationConfig:
+    """Everything needed to rerun a simulation (saved as DIR/config.yaml)."""
+
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    cell: CellConfig = field(default_factory=lambda: CellConfig(part=PartConfig(stl=BLADE_STL_REL)))
+    ft_sensor: FtSensorConfig = field(default_factory=FtSensorConfig)
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    log_period: float = 1e-3  # s
+    realtime_rate: float = 0.0  # 0: as fast as possible
+
+
+def preset(scenario: str = "II", test: int = 1, controller: str = "pid-nn") -> SimulationConfig:
+    """The paper's set-up for a scenario, test and controller (SPEC §5)."""
+    if scenario not in SCENARIOS:
+        raise AfpInputError(f"scenario {scenario!r} is unknown; use one of {', '.join(SCENARIOS)}")
+    if controller not in CONTROLLERS:
+        raise AfpInputError(
+            f"controller {controller!r} is unknown; use one of {', '.join(CONTROLLERS)}"
+        )
+    if scenario == "II" and test not in TESTS:
+        raise AfpInputError(f"test {test!r} is unknown for Scenario II; use 1, 2 or 3")
+    config = SimulationConfig()
+    config.controller.type = controller
+    s = config.scenario
+    s.name = scenario
+    s.initial_position = list(PAPER_INITIAL_POSITION[scenario])
+    if scenario == "I":
+        s.test = 1
+        s.courses = list(SCENARIO_COURSES)  # T1…T6, no perturbation
+        s.perturbation.amplitude = 0.0
+    else:
+        s.test = int(test)
+        s.courses = ["T1"]
+        s.perturbation.amplitude = TEST_AMPLITUDE_N[int(test)]
+    return config
+
+
+def _vector(name: str, value, n: int | None = None, nonnegative=False, positive=False):
+    a = np.asarray(value, dtype=float)
+    if a.ndim != 1 or (n is not None and a.size != n):
+        want = f"{n} values" if n is not None else "a list of numbers"
+        raise AfpInputError(f"{name} = {list(np.atleast_1d(a))} must be {want}")
+    if not np.isfinite(a).all():
+        raise AfpInputError(f"{name} = {a.tolist()} must be finite")
+    if nonnegative and (a < 0).any():
+        raise AfpInputError(f"{name} = {a.tolist()} must be ≥ 0 (gains cannot be negative)")
+    if positive and (a <= 0).any():
+        raise AfpInputError(f"{name} = {a.tolist()} must be > 0")
+    return a
+
+
+def validate_config(config: SimulationConfig) -> None:
+    """Checks every field; raises one AfpInputError naming the first bad one."""
+    s, c = config.scenario, config.controller
+    if s.name not in SCENARIOS:
+        raise AfpInputError(f"scenario.name = {s.name!r}; use one of {', '.join(SCENARIOS)}")
+    if s.test not in TESTS:
+        raise AfpInputError(f"scenario.test = {s.test!r}; use 1, 2 or 3")
+    if not s.courses:
+        raise AfpInputError("scenario.courses is empty; give at least one of T1-T6")
+    for label in s.courses:
+        if label not in SCENARIO_COURSES:
+            raise AfpInputError(
+                f"scenario.courses: {label!r} is unknown; use {', '.join(SCENARIO_COURSES)}"
+            )
+    _vector("scenario.initial_position", s.initial_position, 3)
+    if s.approach not in ("paper", "planned"):
+        raise AfpInputError(f"scenario.approach = {s.approach!r}; use 'paper' or 'planned'")
+    if not (np.isfinite(s.duration) and s.duration >= 0):
+        raise AfpInputError(f"scenario.duration = {s.duration!r} must be ≥ 0 s")
+    p = s.perturbation
+    if p.form not in ("one_minus_sin", "sin"):
+        raise AfpInputError(
+            f"scenario.perturbation.form = {p.form!r}; use 'one_minus_sin' or 'sin'"
+        )
+    _vector("scenario.perturbation.direction_W", p.direction_W, 3)
+    if not (np.isfinite(p.amplitude) and p.amplitude >= 0):
+        raise AfpInputError(f"scenario.perturbation.amplitude = {p.amplitude!r} must be ≥ 0 N")
+
+    if c.type not in CONTROLLERS:
+        raise AfpInputError(f"controller.type = {c.type!r}; use one of {', '.join(CONTROLLERS)}")
+    if c.selection_mode not in ("task", "joint"):
+        raise AfpInputError(
+            f"controller.selection_mode = {c.selection_mode!r}; use 'task' or 'joint'"
+        )
+    if not (np.isfinite(c.f_d) and c.f_d > 0):
+        raise AfpInputError(f"controller.f_d = {c.f_d!r} must be > 0 N")
+    for name in ("kp", "ki", "kd"):
+        _vector(f"controller.pid.{name}", getattr(c.pid, name), 6, nonnegative=True)
+    n_force = 1 if c.selection_mode == "task" else 6
+    for name in ("kp", "ki"):
+        _vector(f"controller.force_pi.{name}", getattr(c.force_pi, name), n_force, nonnegative=True)
+    _vector("controller.joint_selection", c.joint_selection, 6)
+    for label, nn, n in (("nn_position", c.nn_position, 6), ("nn_force", c.nn_force, n_force)):
+        _vector(f"controller.{label}.output_gain", nn.output_gain, n, positive=True)
+        _vector(f"controller.{label}.learning_rate", nn.learning_rate, n, nonnegative=True)
+        _vector(f"controller.{label}.input_scale", nn.input_scale, 9, nonnegative=True)
+        if nn.activation not in ("sigmoid", "bipolar"):
+            raise AfpInputError(
+                f"controller.{label}.activation = {nn.activation!r}; use 'sigmoid' or 'bipolar'"
+            )
+        if nn.update_rule not in ("backprop", "lyapunov"):
+            raise AfpInputError(
+                f"controller.{label}.update_rule = {nn.update_rule!r}; use 'backprop' or 'lyapunov'"
+            )
+    if not (0 <= c.contact_f_off < c.contact_f_on):
+        raise AfpInputError(
+            f"controller.contact_f_off = {c.contact_f_off} must be ≥ 0 and below "
+            f"contact_f_on = {c.contact_f_on}"
+        )
+    validate_cell_config(config.cell)
+    config.ft_sensor.validate()
+    config.trajectory.validate()
+    if not config.cell.part.stl:
+        raise AfpInputError("cell.part.stl is empty; give the part's STL file")
+    if not part_stl_path(config.cell.part).exists():
+        raise AfpInputError(f"cell.part.stl: {config.cell.part.stl}: file not found")
+    if not (np.isfinite(config.log_period) and config.log_period > 0):
+        raise AfpInputError(f"log_period = {config.log_period!r} must be > 0 s")
+
+
+def save_config(config: SimulationConfig, path: str | Path) -> None:
+    Path(path).write_text(yaml_dump_typed(config))
+
+
+def load_config(path: str | Path) -> SimulationConfig:
+    path = Path(path)
+    if not path.exists():
+        raise AfpInputError(f"{path}: config file not found")
+    try:
+        return yaml_load_typed(schema=SimulationConfig, data=path.read_text())
+    except Exception as e:  # Drake's loader raises RuntimeError on unknown keys / types
+        raise AfpInputError(f"{path}: {e}") from e
+
+
+def with_overrides(config: SimulationConfig, **changes) -> SimulationConfig:
+    """A copy with top-level fields replaced (for sweeps in notebooks)."""
+    out = copy.deepcopy(config)
+    for name, value in changes.items():
+        if not any(f.name == name for f in dataclasses.fields(out)):
+            raise AfpInputError(f"{name} is not a SimulationConfig field")
+        setattr(out, name, value)
+    return out
