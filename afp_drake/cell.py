@@ -53,7 +53,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from afp_drake import MODELS_DIR, PROJECT_ROOT
 from afp_drake.errors import AfpInputError
-from afp_drake.mesh_io import PartMesh, load_part_mesh, obj_for_drake
+from afp_drake.mesh_io import PartMesh, decimated, load_part_mesh, obj_for_drake
 from afp_drake.workpiece import PartPlacement
 
 ARM_URDF = MODELS_DIR / "lwa4p.urdf"
@@ -99,6 +99,9 @@ class PartConfig:
     stl: str = ""
     units: str = "auto"
     placement: PartPlacement = field(default_factory=PartPlacement)
+    #: Decimate the contact (and visual) mesh to at most this many triangles; 0 keeps the
+    #: file's. Tool paths always use the full mesh.
+    collision_faces: int = 0
     mu_static: float = 0.3
     mu_dynamic: float = 0.3
     hunt_crossley_dissipation: float = 5.0  # s/m
@@ -294,7 +297,7 @@ def add_rigid_part(
     plant: MultibodyPlant, part_mesh: PartMesh, X_WP: RigidTransform, part: PartConfig
 ) -> ModelInstanceIndex:
     """Adds the part as a rigid hydroelastic mesh on a body welded to the world at X_WP."""
-    obj = obj_for_drake(part_mesh)
+    obj = obj_for_drake(decimated(part_mesh, part.collision_faces))
     instance = plant.AddModelInstance(part.name)
     # Welded to the world, so its inertia never enters the dynamics; it must be valid.
     body = plant.AddRigidBody(

@@ -38,6 +38,8 @@ PAPER_INITIAL_POSITION = {"I": [0.40, 0.20, 0.32], "II": [0.40, 0.10, 0.45]}
 PAPER_INITIAL_ERROR = {"I": 0.004357, "II": 0.167486}
 #: The bundled blade, relative to the project root (so config.yaml is portable).
 BLADE_STL_REL = "data/blade_section.stl"
+#: Contact mesh of the bundled blade (see mesh_io.decimated and benchmarks/contact_step.py).
+BLADE_COLLISION_FACES = 8000
 
 
 @dataclass
@@ -140,7 +142,11 @@ class SimulationConfig:
 
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
-    cell: CellConfig = field(default_factory=lambda: CellConfig(part=PartConfig(stl=BLADE_STL_REL)))
+    cell: CellConfig = field(
+        default_factory=lambda: CellConfig(
+            part=PartConfig(stl=BLADE_STL_REL, collision_faces=BLADE_COLLISION_FACES)
+        )
+    )
     ft_sensor: FtSensorConfig = field(default_factory=FtSensorConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     log_period: float = 1e-3  # s

@@ -17,6 +17,7 @@ pieces (skins) turned towards the tool when the caller says where it is.
 from __future__ import annotations
 
 import hashlib
+import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -379,6 +380,24 @@ def orient_faces(mesh: trimesh.Trimesh, facing: np.ndarray | None = None) -> dic
     }
 
 
+def decimated(part: PartMesh, max_faces: int) -> PartMesh:
+    """The part with at most `max_faces` triangles, by quadric-error decimation
+    (fast-simplification through trimesh), for a cheaper contact geometry.
+
+    The hydroelastic contact cost grows with the part's triangles under the roller
+    (benchmarks/contact_step.py); on the bundled blade 8,000 faces keep the surface within
+    0.1 mm of the 65k-face original at the course points (0.015 mm on average).
+    Returns `part` unchanged when it already has few enough faces.
+    """
+    if max_faces <= 0 or len(part.mesh.faces) <= max_faces:
+        return part
+    if max_faces < 100:
+        raise AfpInputError(f"collision_faces = {max_faces} is too few (use 0 or ≥ 100)")
+    mesh = part.mesh.simplify_quadric_decimation(face_count=int(max_faces))
+    report = dict(part.report, collision_faces=int(len(mesh.faces)))
+    return PartMesh(mesh=mesh, path=part.path, units=part.units, report=report)
+
+
 def obj_for_drake(part: PartMesh, cache_dir: str | Path | None = None) -> Path:
     """Writes the (metre-scaled, repaired) mesh as OBJ for Drake and returns its path.
 
@@ -394,7 +413,8 @@ def obj_for_drake(part: PartMesh, cache_dir: str | Path | None = None) -> Path:
     ).hexdigest()[:16]
     out = cache / f"{part.path.stem}-{digest}.obj"
     if not out.exists():
-        tmp = out.with_suffix(".obj.tmp")
+        # A private temporary name: parallel runs (reproduce --jobs) may write the same file.
+        tmp = out.with_suffix(f".obj.{os.getpid()}.tmp")
         tmp.write_text(trimesh.exchange.obj.export_obj(part.mesh, include_normals=False))
         tmp.replace(out)
     return out

@@ -3,10 +3,12 @@
 Frames: W is the world (robot base) frame; P is the part frame of the STL (`blade`:
 x chordwise LE → TE, y spanwise root → tip, z out of the suction skin, origin at the
 bounding-box centre). The placement X_WP is configuration (a dataclass that loads from
-YAML); its default puts the blade's centre at (0.45, 0, 0.206) m with the axes of W,
-where toolpath-notes found every path point within 0.66 m of the base. Whether the arm
-reaches all six courses with the tool normal to the surface is for inverse kinematics to
-say, not this module.
+YAML). Its default puts the blade's centre at (0.35, 0, 0.18) m, turned 90° about z
+(chord along +y_W, span along −x_W, T1 nearest the robot at x_W = 0.20 m): a search over
+placements with inverse kinematics found it the one where all six courses, with their
+approach, retract and transfer, are reachable with the tool normal to the surface
+(≥ 0.5 rad from every joint limit) and the arm's links stay ≥ 36 mm clear of the blade.
+The notes' (0.45, 0, 0.206) with the axes of W leaves T2-T6's far ends out of reach.
 
 The paper cut 41 courses and ran six of them (T1–T6) without saying which. Ours:
 
@@ -56,8 +58,8 @@ class PartPlacement:
         rpy_WP_deg: roll, pitch, yaw of P in W (fixed-axis x-y-z), degrees.
     """
 
-    p_WP: list[float] = field(default_factory=lambda: [0.45, 0.0, 0.206])
-    rpy_WP_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    p_WP: list[float] = field(default_factory=lambda: [0.35, 0.0, 0.18])
+    rpy_WP_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 90.0])
 
     def X_WP(self) -> RigidTransform:
         return RigidTransform(RollPitchYaw(np.radians(self.rpy_WP_deg)), np.asarray(self.p_WP))

@@ -32,13 +32,17 @@ def test_scenario_courses_spread_across_the_span_away_from_the_ends(part_courses
     assert_allclose(y, [0.15, 0.09, 0.03, -0.03, -0.09, -0.15], atol=1e-9)
 
 
-def test_default_placement_puts_the_blade_centre_at_the_notes_position(part_courses):
+def test_default_placement_puts_the_blade_centre_in_reach(part_courses):
+    """Default X_WP: centre at (0.35, 0, 0.18) m, chord along +y_W, span along −x_W."""
     dut = scenario_courses()
+    R_WP = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # yaw 90°
     for label, name in SCENARIO_COURSES.items():
         assert_allclose(
-            dut[label].positions, part_courses[name].positions + [0.45, 0.0, 0.206], atol=1e-12
+            dut[label].positions,
+            part_courses[name].positions @ R_WP.T + [0.35, 0.0, 0.18],
+            atol=1e-12,
         )
-        assert_allclose(dut[label].normals, part_courses[name].normals, atol=1e-12)
+        assert_allclose(dut[label].normals, part_courses[name].normals @ R_WP.T, atol=1e-12)
         assert dut[label].name == name
 
 
@@ -58,4 +62,4 @@ def test_placement_is_yaml_configuration():
     text = yaml_dump_typed(PartPlacement(p_WP=[0.4, 0.0, 0.25]))
     loaded = yaml_load_typed(schema=PartPlacement, data=text)
     assert loaded.p_WP == [0.4, 0.0, 0.25]
-    assert loaded.rpy_WP_deg == [0.0, 0.0, 0.0]
+    assert loaded.rpy_WP_deg == [0.0, 0.0, 90.0]  # the default

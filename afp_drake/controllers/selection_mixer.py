@@ -96,6 +96,11 @@ class SelectionMixer(ParameterizedSystem):
         J_C (task mode only, 6·n, row-major 6 × n): Jacobian of the roller contact frame
             expressed in the task frame, rows [v_t, v_b, v_n, ω_t, ω_b, ω_n] (m/rad for the
             translational rows, 1 for the rotational ones).
+        tau_feedforward (n, N·m, optional): added after mixing and before saturation, in
+            every direction (e.g. gravity compensation g(q)); unconnected means zero.
+        selection_enabled (1, optional): S is used while > 0.5 and replaced by 0 (pure
+            position control) otherwise, e.g. the contact state, so that in free motion
+            the force command does not drive the tool; unconnected means enabled.
     Output ports:
         tau (n, N·m): saturated at ±effort_limits, for the plant's actuation input.
         tau_unsaturated (n, N·m): the mix before saturation.
@@ -145,6 +150,8 @@ class SelectionMixer(ParameterizedSystem):
                 "joint_selection", as_selection(owner, "joint_selection", joint_selection, n)
             )
             self._u_f = self.DeclareVectorInputPort("u_f", n)
+        self._tau_ff = self.DeclareVectorInputPort("tau_feedforward", n)
+        self._enabled = self.DeclareVectorInputPort("selection_enabled", 1)
         self._declare_parameter_cache()
 
         self._mix = self.DeclareCacheEntry(
@@ -182,7 +189,9 @@ class SelectionMixer(ParameterizedSystem):
         p = self._params(context)
         tau_q = self._tau_q.Eval(context)
         u_f = self._u_f.Eval(context)
-        if self._mode == "task":
+        if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5:
+            tau = tau_q.copy()
+        elif self._mode == "task":
             J_C = self._J_C.Eval(context).reshape(6, self._n)
             tau_f = u_f[0] * J_C[NORMAL_AXIS]  # J_C^T [0, 0, u_f, 0, 0, 0]
             if p.selected.size:
@@ -203,6 +212,8 @@ class SelectionMixer(ParameterizedSystem):
                 tau = tau_q.copy()
         else:
             tau = tau_q + p.joint_selection * (u_f - tau_q)
+        if self._tau_ff.HasValue(context):
+            tau = tau + self._tau_ff.Eval(context)
         limits = p.effort_limits
         tau_sat = np.minimum(np.maximum(tau, -limits), limits)
         value.set_value((tau_sat, tau))

@@ -130,3 +130,36 @@ def test_selection_is_a_parameter():
 def test_bad_arguments_raise_one_clear_error(kwargs, name):
     with pytest.raises(AfpInputError, match=f"SelectionMixer: {name}"):
         SelectionMixer(**kwargs)
+
+
+@pytest.mark.parametrize("mode", ["task", "joint"])
+def test_feedforward_is_added_in_every_direction_before_saturation(mode):
+    """Gravity compensation passes through unprojected, and the sum is what saturates."""
+    kwargs = {"joint_selection": (0, 1, 1, 0, 1, 0)} if mode == "joint" else {}
+    dut = SelectionMixer(mode, **kwargs)
+    tau_q = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    u_f = 0.0 if mode == "task" else np.zeros(6)
+    J = np.eye(6) if mode == "task" else None
+    context = mixer_context(dut, tau_q, u_f, J)
+    without = dut.GetOutputPort("tau_unsaturated").Eval(context).copy()
+    tau_ff = np.array([0.5, 70.0, -1.0, 0.0, 15.0, 0.0])
+    dut.GetInputPort("tau_feedforward").FixValue(context, tau_ff)
+    assert_allclose(dut.GetOutputPort("tau_unsaturated").Eval(context), without + tau_ff)
+    expected = np.clip(without + tau_ff, -np.array(LWA4P_EFFORT_LIMITS), LWA4P_EFFORT_LIMITS)
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), expected)
+
+
+@pytest.mark.parametrize("mode", ["task", "joint"])
+def test_selection_disabled_is_pure_position_control(mode):
+    kwargs = {"joint_selection": (0, 1, 1, 0, 1, 0)} if mode == "joint" else {}
+    dut = SelectionMixer(mode, effort_limits=[1e6] * 6, **kwargs)
+    tau_q = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    u_f = 7.0 if mode == "task" else np.full(6, 7.0)
+    J = np.random.default_rng(3).normal(size=(6, 6)) if mode == "task" else None
+    context = mixer_context(dut, tau_q, u_f, J)
+    mixed = dut.GetOutputPort("tau").Eval(context).copy()
+    assert not np.allclose(mixed, tau_q), "the force branch acts while enabled"
+    dut.GetInputPort("selection_enabled").FixValue(context, [0.0])
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), tau_q)
+    dut.GetInputPort("selection_enabled").FixValue(context, [1.0])
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), mixed)
