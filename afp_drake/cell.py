@@ -137,6 +137,7 @@ class CellHandles:
     ft_weld: Joint | None
     tool_mass: float  # kg distal of the F/T weld (head + roller)
     p_SToolcm: np.ndarray  # tool COM in S (m)
+    M_SToolSo_S: np.ndarray  # tool spatial inertia about So in S, 6 × 6 [rot; trans]
     part_mesh: PartMesh | None
     X_WP: RigidTransform
     arm_joints: list[Joint]
@@ -222,7 +223,7 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
     flange = plant.GetFrameByName("flange", arm)
 
     head = sensor_frame = contact_frame = ft_weld = None
-    tool_mass, p_SToolcm = 0.0, np.zeros(3)
+    tool_mass, p_SToolcm, M_tool = 0.0, np.zeros(3), np.zeros((6, 6))
     if config.with_head:
         head, contact_frame = add_afp_head(plant, flange, config.roller)
         ft_weld = plant.GetJointByName(FT_WELD_JOINT, head)
@@ -236,7 +237,7 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
     plant.Finalize()
     _filter_self_collisions(plant, scene_graph, [m for m in (arm, head) if m is not None])
     if head is not None:
-        tool_mass, p_SToolcm = _distal_mass_properties(plant, ft_weld)
+        tool_mass, p_SToolcm, M_tool = _distal_mass_properties(plant, ft_weld)
     return CellHandles(
         plant=plant,
         scene_graph=scene_graph,
@@ -249,6 +250,7 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
         ft_weld=ft_weld,
         tool_mass=tool_mass,
         p_SToolcm=p_SToolcm,
+        M_SToolSo_S=M_tool,
         part_mesh=part_mesh,
         X_WP=X_WP,
         arm_joints=arm_joints,
@@ -331,9 +333,11 @@ def _filter_self_collisions(
     )
 
 
-def _distal_mass_properties(plant: MultibodyPlant, weld: Joint) -> tuple[float, np.ndarray]:
-    """Mass and COM (in the weld's child frame S) of the bodies the F/T weld carries:
-    the subtree rooted at the weld's child body."""
+def _distal_mass_properties(
+    plant: MultibodyPlant, weld: Joint
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, COM (in the weld's child frame S) and spatial inertia about So in S of the
+    bodies the F/T weld carries: the subtree rooted at the weld's child body."""
     context = plant.CreateDefaultContext()
     S = weld.frame_on_child()
     children: dict[BodyIndex, list[BodyIndex]] = {}
@@ -347,7 +351,10 @@ def _distal_mass_properties(plant: MultibodyPlant, weld: Joint) -> tuple[float, 
         stack.extend(children.get(b, []))
     mass = sum(b.default_mass() for b in distal)
     p = np.zeros(3)
+    M = np.zeros((6, 6))
     for b in distal:
         X_SB = plant.CalcRelativeTransform(context, S, b.body_frame())
         p += b.default_mass() * (X_SB @ b.default_com())
-    return float(mass), p / mass
+        M_BSo_S = b.default_spatial_inertia().ReExpress(X_SB.rotation()).Shift(-X_SB.translation())
+        M += M_BSo_S.CopyToFullMatrix6()
+    return float(mass), p / mass, M

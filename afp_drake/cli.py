@@ -17,6 +17,7 @@ from afp_drake.errors import AfpInputError
 COMMAND_MODULES: tuple[str, ...] = (
     "afp_drake.blade",
     "afp_drake.toolpaths",
+    "afp_drake.simulate",
     "afp_drake.cell_demo",
 )
 

@@ -34,6 +34,12 @@ TESTS = (1, 2, 3)
 TEST_AMPLITUDE_N = {1: 0.0, 2: 1.0, 3: 5.0}
 #: The paper's initial tool positions (SPEC §5), m.
 PAPER_INITIAL_POSITION = {"I": [0.40, 0.20, 0.32], "II": [0.40, 0.10, 0.45]}
+#: The same starts relative to T1's start, in world axes (m). Both paper errors hold only
+#: if T1 starts 4.357 mm straight below the Scenario I start, i.e. at (0.40, 0.20,
+#: 0.315643): then |(0.40, 0.10, 0.45) − start| = 0.167487 m. Our blade cannot sit that
+#: high within the arm's reach, so the scenarios keep these offsets from our T1 start
+#: (SPEC §4), which reproduces the paper's initial errors exactly.
+PAPER_INITIAL_OFFSET = {"I": [0.0, 0.0, 0.004357], "II": [0.0, -0.10, 0.134357]}
 #: The paper's initial position errors, m (reported against ours).
 PAPER_INITIAL_ERROR = {"I": 0.004357, "II": 0.167486}
 #: The bundled blade, relative to the project root (so config.yaml is portable).
@@ -90,8 +96,11 @@ class ControllerConfig:
     #: Feed-forward gravity compensation g(q) of arm + head (see README: the PID alone
     #: would sag 0.4 rad on J2 under the paper's gains).
     gravity_compensation: bool = True
-    contact_f_on: float = 1.0  # N, contact detected above
+    contact_f_on: float = 2.0  # N, contact detected above
     contact_f_off: float = 0.5  # N, contact lost below
+    #: samples the force must call for a switch (the F/T reading carries the tool's
+    #: inertia in fast free motion: several N for the 1 kg head)
+    contact_dwell: int = 10
     pid: PidConfig = field(default_factory=PidConfig)
     force_pi: ForcePiConfig = field(default_factory=ForcePiConfig)
     nn_position: NnConfig = field(default_factory=NnConfig)
@@ -121,10 +130,11 @@ class ScenarioConfig:
     test: int = 1
     #: Scenario course labels (T1-T6, see workpiece.SCENARIO_COURSES).
     courses: list[str] = field(default_factory=lambda: ["T1"])
-    #: Initial tool position (m); the orientation is the tool normal at the first course start.
-    initial_position: list[float] = field(
-        default_factory=lambda: list(PAPER_INITIAL_POSITION["II"])
-    )
+    #: Initial tool position relative to the first course's start, world axes (m); the
+    #: orientation is the tool normal at that start.
+    initial_offset: list[float] = field(default_factory=lambda: list(PAPER_INITIAL_OFFSET["II"]))
+    #: Absolute initial tool position (m); when given, it replaces initial_offset.
+    initial_position: list[float] = field(default_factory=list)
     #: "paper": q_d starts on the course and the robot at the initial pose (the free motion
     #: is the response to the initial error); "planned": a smooth approach in q_d.
     approach: str = "paper"
@@ -147,7 +157,10 @@ class SimulationConfig:
             part=PartConfig(stl=BLADE_STL_REL, collision_faces=BLADE_COLLISION_FACES)
         )
     )
-    ft_sensor: FtSensorConfig = field(default_factory=FtSensorConfig)
+    #: The F/T driver compensates the tool's weight and inertia (see ft_sensor.py).
+    ft_sensor: FtSensorConfig = field(
+        default_factory=lambda: FtSensorConfig(inertia_compensation=True)
+    )
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     log_period: float = 1e-3  # s
     realtime_rate: float = 0.0  # 0: as fast as possible
@@ -167,7 +180,7 @@ def preset(scenario: str = "II", test: int = 1, controller: str = "pid-nn") -> S
     config.controller.type = controller
     s = config.scenario
     s.name = scenario
-    s.initial_position = list(PAPER_INITIAL_POSITION[scenario])
+    s.initial_offset = list(PAPER_INITIAL_OFFSET[scenario])
     if scenario == "I":
         s.test = 1
         s.courses = list(SCENARIO_COURSES)  # T1…T6, no perturbation
@@ -207,7 +220,9 @@ def validate_config(config: SimulationConfig) -> None:
             raise AfpInputError(
                 f"scenario.courses: {label!r} is unknown; use {', '.join(SCENARIO_COURSES)}"
             )
-    _vector("scenario.initial_position", s.initial_position, 3)
+    _vector("scenario.initial_offset", s.initial_offset, 3)
+    if s.initial_position:
+        _vector("scenario.initial_position", s.initial_position, 3)
     if s.approach not in ("paper", "planned"):
         raise AfpInputError(f"scenario.approach = {s.approach!r}; use 'paper' or 'planned'")
     if not (np.isfinite(s.duration) and s.duration >= 0):
@@ -247,6 +262,10 @@ def validate_config(config: SimulationConfig) -> None:
             raise AfpInputError(
                 f"controller.{label}.update_rule = {nn.update_rule!r}; use 'backprop' or 'lyapunov'"
             )
+    if int(c.contact_dwell) != c.contact_dwell or c.contact_dwell < 1:
+        raise AfpInputError(
+            f"controller.contact_dwell = {c.contact_dwell!r} must be an integer ≥ 1"
+        )
     if not (0 <= c.contact_f_off < c.contact_f_on):
         raise AfpInputError(
             f"controller.contact_f_off = {c.contact_f_off} must be ≥ 0 and below "

@@ -110,26 +110,27 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig):
     """(paths, trajectory, q0, X_WC0, initial error) for the scenario."""
     paths = _passes_for_duration(scenario_paths(config), config)
     s = config.scenario
+    # The yaw the arm can reach at the first course start fixes the initial orientation.
+    probe = plan_afp_trajectory(cell, paths[:1], None, config.trajectory)
+    first = probe.reference.course_segments()[0]
+    p0, n0, t0 = first.path.at(0.0)
+    p_init = (
+        np.asarray(s.initial_position, dtype=float)
+        if s.initial_position
+        else p0 + np.asarray(s.initial_offset, dtype=float)
+    )
+    X_WC0 = RigidTransform(tool_rotation(n0, t0, first.flip_yaw), p_init)
     if s.approach == "paper":
         traj = plan_afp_trajectory(
             cell, paths, None, config.trajectory, hold_at_start=s.hold_at_start
         )
-        first = traj.reference.course_segments()[0]
-        p0, n0, t0 = first.path.at(0.0)
-        X_WC0 = RigidTransform(tool_rotation(n0, t0, first.flip_yaw), s.initial_position)
         q0 = initial_configuration(cell, X_WC0, traj.q_start, config.trajectory.joint_margin)
-        error = float(np.linalg.norm(np.asarray(s.initial_position) - p0))
     else:
-        p0, n0, t0 = paths[0].at(0.0)
-        # Orientation of the first course start, with the yaw the arm can reach there.
-        probe = plan_afp_trajectory(cell, paths[:1], None, config.trajectory)
-        flip = probe.flips[0]
-        X_WC0 = RigidTransform(tool_rotation(n0, t0, flip), s.initial_position)
         traj = plan_afp_trajectory(
             cell, paths, X_WC0, config.trajectory, hold_at_start=s.hold_at_start
         )
         q0 = traj.q_start
-        error = 0.0
+    error = float(np.linalg.norm(p_init - traj.reference.pose(0.0).translation()))
     return paths, traj, q0, X_WC0, error
 
 
@@ -166,8 +167,24 @@ def build_afp_diagram(
     # -- sensing -------------------------------------------------------------------------
     ft = builder.AddNamedSystem(
         "ft_sensor",
-        ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm, config.ft_sensor),
+        ForceTorqueSensor(
+            plant,
+            cell.ft_weld,
+            cell.tool_mass,
+            cell.p_SToolcm,
+            config.ft_sensor,
+            cell.M_SToolSo_S,
+        ),
     )
+    if config.ft_sensor.inertia_compensation:
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            ft.GetInputPort("body_spatial_velocities"),
+        )
+        builder.Connect(
+            plant.get_body_spatial_accelerations_output_port(),
+            ft.GetInputPort("body_spatial_accelerations"),
+        )
     builder.Connect(plant.get_reaction_forces_output_port(), ft.GetInputPort("reaction_forces"))
     builder.Connect(plant.get_body_poses_output_port(), ft.GetInputPort("body_poses"))
     builder.Connect(frame_port["normal_W"], ft.GetInputPort("normal_W"))
@@ -178,9 +195,14 @@ def build_afp_diagram(
     builder.Connect(plant.get_contact_results_output_port(), patch.GetInputPort("contact_results"))
     builder.Connect(kin.GetOutputPort("p_WC"), patch.GetInputPort("p_WC"))
     contact = builder.AddNamedSystem(
-        "contact_state", ContactState(f_on=c.contact_f_on, f_off=c.contact_f_off)
+        "contact_state",
+        ContactState(
+            f_on=c.contact_f_on, f_off=c.contact_f_off, time_step=ts, dwell=c.contact_dwell
+        ),
     )
     builder.Connect(ft.GetOutputPort("normal_force"), contact.GetInputPort("f_n"))
+    # Force control only on a course: lifting off at a retract is planned, not a loss.
+    builder.Connect(frame_port["on_course"], contact.GetInputPort("armed"))
 
     # -- controller ----------------------------------------------------------------------
     pid = builder.AddNamedSystem(

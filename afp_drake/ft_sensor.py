@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from afp_drake.errors import AfpInputError
 
@@ -26,12 +26,16 @@ from afp_drake.errors import AfpInputError
 class FtSensorConfig:
     """Sensor non-idealities; all off by default (ideal, instantaneous sensor).
 
+    inertia_compensation: also remove the tool's inertial wrench (from the plant's body
+        accelerations), as an F/T driver with tool-dynamics compensation does; without it
+        a fast free motion reads several N on the 1 kg head (and looks like contact).
     noise_force_std / noise_torque_std: white Gaussian noise (N, N·m), seeded.
     lowpass_cutoff_hz: first-order low-pass filter on the wrench (0 = off).
     delay_steps: transport delay in sample periods (0 = off).
     period: sample period of the processed measurement (s).
     """
 
+    inertia_compensation: bool = False
     noise_force_std: float = 0.0
     noise_torque_std: float = 0.0
     lowpass_cutoff_hz: float = 0.0
@@ -69,6 +73,8 @@ class ForceTorqueSensor(LeafSystem):
     Inputs:
         reaction_forces: the plant's reaction forces (abstract, per joint).
         body_poses: the plant's body poses (abstract), for R_WS.
+        body_spatial_velocities, body_spatial_accelerations (abstract; with
+            inertia_compensation only): the plant's, for the tool's inertial wrench.
         normal_W (3, optional): unit surface normal out of the part, in world. When not
             connected, the tool axis −z_C (= −z_S) is used.
     Outputs:
@@ -78,7 +84,9 @@ class ForceTorqueSensor(LeafSystem):
         normal_force (1): n·F, N (positive when the tool presses on the part).
     State (only with noise / low-pass / delay): the processed wrench_S, the delay line
         and the noise generator; updated every `period` seconds.
-    Parameters: the tool mass (kg) and COM in S (m), fixed at construction.
+    Parameters: the tool's mass (kg), COM in S (m) and, for inertia compensation, its
+        spatial inertia about S, fixed at construction.
+    Everything is computed once per step in a cache entry the four outputs share.
     """
 
     def __init__(
@@ -88,6 +96,7 @@ class ForceTorqueSensor(LeafSystem):
         tool_mass: float,
         p_SToolcm: np.ndarray,
         config: FtSensorConfig | None = None,
+        M_SSo_S: np.ndarray | None = None,
     ):
         super().__init__()
         self._config = config or FtSensorConfig()
@@ -107,6 +116,26 @@ class ForceTorqueSensor(LeafSystem):
             "body_poses", plant.get_body_poses_output_port().Allocate()
         )
         self._normal_port = self.DeclareVectorInputPort("normal_W", 3)
+        if self._config.inertia_compensation:
+            if M_SSo_S is None:
+                raise AfpInputError("inertia_compensation needs the tool's spatial inertia M_SSo_S")
+            M = np.asarray(M_SSo_S, dtype=float)  # rows/cols [rotational; translational]
+            self._M = M
+            self._I_S = M[:3, :3]
+            self._velocities_port = self.DeclareAbstractInputPort(
+                "body_spatial_velocities",
+                plant.get_body_spatial_velocities_output_port().Allocate(),
+            )
+            self._accelerations_port = self.DeclareAbstractInputPort(
+                "body_spatial_accelerations",
+                plant.get_body_spatial_accelerations_output_port().Allocate(),
+            )
+        self._tool_mass = float(tool_mass)
+        self._measurement = self.DeclareCacheEntry(
+            "measurement",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(15)), calc=self._calc_cache),
+            {self.all_sources_ticket()},
+        )
 
         if self._config.any_processing():
             c = self._config
@@ -135,31 +164,52 @@ class ForceTorqueSensor(LeafSystem):
         return X_WB.rotation().matrix() @ self._R_BS
 
     def ideal_wrench_S(self, context: Context) -> np.ndarray:
-        """Gravity-compensated contact wrench on the tool in S, [F; M], no processing."""
+        """Gravity- (and optionally inertia-) compensated contact wrench on the tool in S,
+        [F; M], before noise, filter and delay."""
+        return self._ideal(context, self._R_WS(context))
+
+    def _ideal(self, context: Context, R_WS: np.ndarray) -> np.ndarray:
         F = self._reaction_port.Eval(context)[self._joint_index]
         if not F.get_coeffs().any():
             # The plant's sampled reaction forces are all zero until its first step
             # (events at t = 0 see them so). A weld carrying the tool's weight is never
             # exactly unloaded, so this is "no sample yet": report no contact.
             return np.zeros(6)
-        R_WS = self._R_WS(context)
         w_S = R_WS.T @ self._weight_W  # tool weight in S
         f = -F.translational() - w_S
         m = -F.rotational() - np.cross(self._p_SCm, w_S)
+        if self._config.inertia_compensation:
+            # Newton-Euler of the rigid tool about So: F_contact = −F_r − W + M A + bias.
+            V = self._velocities_port.Eval(context)[self._body_index]
+            A = self._accelerations_port.Eval(context)[self._body_index]
+            R_SW = R_WS.T
+            w = R_SW @ V.rotational()
+            alpha = R_SW @ A.rotational()
+            a = R_SW @ A.translational()
+            mc = self._tool_mass * self._p_SCm
+            f += self._tool_mass * a + np.cross(alpha, mc) + np.cross(w, np.cross(w, mc))
+            m += self._I_S @ alpha + np.cross(mc, a) + np.cross(w, self._I_S @ w)
         return np.concatenate([f, m])
 
-    def _processed_now(self, context: Context) -> np.ndarray:
+    def _calc_cache(self, context: Context, value) -> None:
+        out = value.get_mutable_value()
+        R_WS = self._R_WS(context)
+        out[:6] = self._measured_S(context, R_WS)
+        out[6:] = R_WS.ravel()
+
+    def _processed_now(self, context: Context, R_WS: np.ndarray | None = None) -> np.ndarray:
         """Noise + low-pass applied to the current ideal reading (before the delay)."""
-        x = self.ideal_wrench_S(context) + context.get_discrete_state(self._noise).get_value()
+        R_WS = self._R_WS(context) if R_WS is None else R_WS
+        x = self._ideal(context, R_WS) + context.get_discrete_state(self._noise).get_value()
         y_prev = context.get_discrete_state(self._filtered).get_value()
         return y_prev + self._alpha * (x - y_prev)
 
-    def _measured_S(self, context: Context) -> np.ndarray:
+    def _measured_S(self, context: Context, R_WS: np.ndarray) -> np.ndarray:
         if not self._config.any_processing():
-            return self.ideal_wrench_S(context)
+            return self._ideal(context, R_WS)
         if self._delay is not None:
             return context.get_discrete_state(self._delay).get_value()[:6].copy()
-        return self._processed_now(context)
+        return self._processed_now(context, R_WS)
 
     def _update(self, context: Context, state) -> None:
         c = self._config
@@ -181,22 +231,22 @@ class ForceTorqueSensor(LeafSystem):
 
     # -- outputs -----------------------------------------------------------------------
     def _calc_wrench_S(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._measured_S(context))
+        output.SetFromVector(self._measurement.Eval(context)[:6])
 
     def _calc_wrench_W(self, context: Context, output: BasicVector) -> None:
-        w = self._measured_S(context)
-        R = self._R_WS(context)
-        output.SetFromVector(np.concatenate([R @ w[:3], R @ w[3:]]))
+        m = self._measurement.Eval(context)
+        R = m[6:].reshape(3, 3)
+        output.SetFromVector(np.concatenate([R @ m[:3], R @ m[3:6]]))
 
     def _calc_magnitude(self, context: Context, output: BasicVector) -> None:
-        f = self._measured_S(context)[:3]
+        f = self._measurement.Eval(context)[:3]
         output.SetAtIndex(0, float(np.sqrt(f @ f)))
 
     def _calc_normal(self, context: Context, output: BasicVector) -> None:
-        w = self._measured_S(context)
-        R = self._R_WS(context)
+        m = self._measurement.Eval(context)
+        R = m[6:].reshape(3, 3)
         if self._normal_port.HasValue(context):
             n_W = self._normal_port.Eval(context)
         else:
             n_W = -R[:, 2]  # out of the part = against the tool axis
-        output.SetAtIndex(0, float(n_W @ (R @ w[:3])))
+        output.SetAtIndex(0, float(n_W @ (R @ m[:3])))

@@ -62,7 +62,7 @@ class RunSignals:
     p_contact: np.ndarray  # (n, 3) actual contact point, m
     p_desired: np.ndarray  # (n, 3) desired contact point on the course, m
     on_course: np.ndarray  # (n,) bool: the reference is on a course (contact phase)
-    in_contact: np.ndarray  # (n,) bool: contact state says in contact
+    in_contact: np.ndarray  # (n,) bool: the roller touches the part (contact patch)
     f_normal: np.ndarray  # (n,) N
     f_desired: float  # N
     tool_axis: np.ndarray  # (n, 3) z_C in world

@@ -6,7 +6,7 @@ into the part (the inward surface normal on a course). The force branch acts alo
 
 * `desired_task_frame_source(reference)`: a C++ `TrajectorySource` sampled at 1 ms with
   [p_WC_desired (3), normal_W (3, out of the part), R_WT (9, row-major), phase (1),
-  course_index (1)]; `TASK_FRAME_SLICES` names the pieces.
+  course_index (1), on_course (1)]; `TASK_FRAME_SLICES` names the pieces.
 * `ContactKinematics`: from the plant state and R_WT, the contact-frame Jacobian J_C
   expressed in T with rows [v_x, v_y, v_z, ω_x, ω_y, ω_z] (translation first, the order
   S_task uses), the contact frame position p_WC and the tool axis z_C.
@@ -24,20 +24,21 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from afp_drake.reference import CartesianReference, Phase
 
-TASK_FRAME_SIZE = 17
+TASK_FRAME_SIZE = 18
 TASK_FRAME_SLICES = {
     "p_WC_desired": slice(0, 3),
     "normal_W": slice(3, 6),
     "R_WT": slice(6, 15),
     "phase": slice(15, 16),
     "course_index": slice(16, 17),
+    "on_course": slice(17, 18),  # 1.0 while the reference is on a course
 }
 
 
 def sample_reference(
     reference: CartesianReference, dt: float = 1e-3
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The reference at times 0, dt, …, end: (times, values 17 × n)."""
+    """The reference at times 0, dt, …, end: (times, values TASK_FRAME_SIZE × n)."""
     times = np.arange(0.0, reference.end_time + 0.5 * dt, dt)
     values = np.zeros((TASK_FRAME_SIZE, len(times)))
     for k, t in enumerate(times):
@@ -49,6 +50,7 @@ def sample_reference(
         values[6:15, k] = R.ravel()
         values[15, k] = float(seg.phase)
         values[16, k] = float(seg.course_index)
+        values[17, k] = 1.0 if seg.phase == Phase.COURSE else 0.0
     return times, values
 
 

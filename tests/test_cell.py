@@ -191,10 +191,19 @@ def build_press_rig(plate_stl, press_force, roller=None, sensor_config=None):
     weld = plant.GetJointByName("ft_sensor_weld", head)
     from afp_drake.cell import _distal_mass_properties
 
-    tool_mass, p_SCm = _distal_mass_properties(plant, weld)
+    tool_mass, p_SCm, M_tool = _distal_mass_properties(plant, weld)
     sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, tool_mass, p_SCm, sensor_config))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
+    if sensor_config is not None and sensor_config.inertia_compensation:
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            sensor.GetInputPort("body_spatial_velocities"),
+        )
+        builder.Connect(
+            plant.get_body_spatial_accelerations_output_port(),
+            sensor.GetInputPort("body_spatial_accelerations"),
+        )
     moving_mass = 0.5 + 1.5
     g = 9.81
     drive = builder.AddSystem(ConstantVectorSource([moving_mass * g - press_force]))
@@ -380,3 +389,51 @@ def test_bad_cell_config_is_named():
         add_afp_cell(DiagramBuilder(), CellConfig(discrete_contact_approximation="magic"))
     with pytest.raises(AfpInputError, match="joint_damping"):
         add_afp_cell(DiagramBuilder(), CellConfig(joint_damping=[1.0, 2.0]))
+
+
+def test_inertia_compensation_reads_zero_in_fast_free_motion():
+    """Accelerating the arm in free air, the weight-only sensor reads the tool's inertia
+    (several N); with tool-dynamics compensation it reads ~0."""
+    builder = DiagramBuilder()
+    cell = add_afp_cell(builder, CellConfig())
+    plant = cell.plant
+    sensors = {}
+    for name, compensate in (("weight_only", False), ("dynamics", True)):
+        s = builder.AddSystem(
+            ForceTorqueSensor(
+                plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm,
+                FtSensorConfig(inertia_compensation=compensate), cell.M_SToolSo_S,
+            )
+        )
+        builder.Connect(plant.get_reaction_forces_output_port(), s.get_input_port(0))
+        builder.Connect(plant.get_body_poses_output_port(), s.get_input_port(1))
+        if compensate:
+            builder.Connect(
+                plant.get_body_spatial_velocities_output_port(),
+                s.GetInputPort("body_spatial_velocities"),
+            )
+            builder.Connect(
+                plant.get_body_spatial_accelerations_output_port(),
+                s.GetInputPort("body_spatial_accelerations"),
+            )
+        sensors[name] = s
+    builder.ExportInput(plant.get_actuation_input_port(), "tau")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyContextFromRoot(context)
+    q = np.array([0.3, 0.6, -1.1, 0.4, 0.9, -0.5])
+    plant.SetPositions(pc, q)
+    tau = -plant.CalcGravityGeneralizedForces(pc) + np.array([30, -20, 20, 5, 8, 8])
+    diagram.get_input_port(0).FixValue(context, tau)
+    simulator = Simulator(diagram, context)
+    worst = {name: 0.0 for name in sensors}
+    for k in range(1, 200):
+        simulator.AdvanceTo(k * 1e-3)
+        for name, s in sensors.items():
+            f = s.GetOutputPort("wrench_S").Eval(s.GetMyContextFromRoot(context))[:3]
+            worst[name] = max(worst[name], float(np.linalg.norm(f)))
+    assert np.max(np.abs(plant.GetVelocities(pc))) > 0.5, "the arm moves fast"
+    assert worst["weight_only"] > 2.0
+    # Measured 0.047 N: the plant's sampled accelerations and reaction forces agree to
+    # within about 1 % of the inertial load, far below contact detection's 2 N.
+    assert worst["dynamics"] < 0.1

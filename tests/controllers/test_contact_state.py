@@ -72,3 +72,53 @@ def test_thresholds_are_parameters():
 def test_bad_arguments_raise_one_clear_error(kwargs, name):
     with pytest.raises(AfpInputError, match=f"ContactState: {name}"):
         ContactState(**kwargs)
+
+
+def test_dwell_ignores_short_spikes_and_switches_after_the_dwell():
+    """With dwell = 3 a 2-sample spike over f_on (the tool's inertia in free motion) is not
+    contact; three samples are, and losing contact needs three samples under f_off."""
+    dut = ContactState(F_ON, F_OFF, dwell=3)
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    forces = [0.0, 2.0, 2.0, 0.0, 2.0, 2.0, 2.0, 0.1, 0.1, 2.0, 0.1, 0.1, 0.1]
+    phases = [
+        APPROACH,
+        APPROACH,
+        APPROACH,
+        APPROACH,
+        APPROACH,
+        APPROACH,
+        IN_CONTACT,
+        IN_CONTACT,
+        IN_CONTACT,
+        IN_CONTACT,
+        IN_CONTACT,
+        IN_CONTACT,
+        LOST,
+    ]
+    for k, (f_n, expected) in enumerate(zip(forces, phases, strict=True)):
+        dut.GetInputPort("f_n").FixValue(context, [f_n])
+        assert dut.GetOutputPort("contact_state").Eval(context)[0] == expected, k
+        simulator.AdvanceTo((k + 1) * 1e-3)
+    assert dut.GetOutputPort("contact_losses").Eval(context)[0] == 1.0
+
+
+@pytest.mark.parametrize("dwell", [0, 1.5, -2])
+def test_bad_dwell_is_named(dwell):
+    with pytest.raises(AfpInputError, match="dwell"):
+        ContactState(F_ON, F_OFF, dwell=dwell)
+
+
+def test_disarmed_is_approach_and_a_planned_lift_off_is_not_a_loss():
+    dut = ContactState(F_ON, F_OFF)
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    dut.GetInputPort("armed").FixValue(context, [1.0])
+    for k, (f_n, armed, expected) in enumerate(
+        [(2.0, 1.0, IN_CONTACT), (2.0, 0.0, APPROACH), (0.0, 0.0, APPROACH), (2.0, 1.0, IN_CONTACT)]
+    ):
+        dut.GetInputPort("f_n").FixValue(context, [f_n])
+        dut.GetInputPort("armed").FixValue(context, [armed])
+        assert dut.GetOutputPort("contact_state").Eval(context)[0] == expected, k
+        simulator.AdvanceTo((k + 1) * 1e-3)
+    assert dut.GetOutputPort("contact_losses").Eval(context)[0] == 0.0

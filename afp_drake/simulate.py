@@ -1,0 +1,273 @@
+"""Headless (or Meshcat) simulation of one configuration, and the `simulate` command.
+
+    result = run_simulation(preset("II", 3, "pid-nn"), out_dir="results/s2t3")
+
+writes (SPEC §7) `config.yaml` (everything needed to rerun), `log.npz` (every logged
+signal at the log period), `summary.json`, `figures/*.png` and `replay.html` (a
+self-contained Meshcat recording) unless disabled. If the run fails part-way (a solver
+error, Ctrl-C), what was logged until then is still written, with the error in the
+summary, and the error is raised again.
+"""
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from afp_drake.config import (
+    CONTROLLERS,
+    SCENARIOS,
+    SimulationConfig,
+    load_config,
+    preset,
+    save_config,
+)
+from afp_drake.diagram import AfpHandles, build_afp_diagram, set_initial_state
+from afp_drake.errors import AfpInputError
+from afp_drake.metrics import RunSignals, summarize
+from afp_drake.task_frame import TASK_FRAME_SLICES, on_course
+
+
+@dataclass
+class RunResult:
+    summary: dict
+    log: dict[str, np.ndarray]
+    handles: AfpHandles | None = None
+    out_dir: Path | None = None
+    files: dict[str, str] = field(default_factory=dict)
+
+
+class _Progress:
+    """A one-line progress bar on stderr: simulated seconds and realtime factor."""
+
+    def __init__(self, total: float, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.last_line = -1.0
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        wall = time.perf_counter() - self.t0
+        rtf = t / wall if wall > 0 else float("inf")
+        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        line = f"[{bar:<30}] {t:6.1f}/{self.total:.1f} s simulated, realtime factor {rtf:4.2f}"
+        if self.tty:
+            print("\r" + line, end="", file=sys.stderr, flush=True)
+        elif t - self.last_line >= max(self.total / 10, 1.0) or frac >= 1.0:
+            print(line, file=sys.stderr, flush=True)
+            self.last_line = t
+
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            print(file=sys.stderr)
+
+
+def collect_log(handles: AfpHandles, context) -> dict[str, np.ndarray]:
+    """Every logger's samples as arrays (samples along axis 0), plus "t"."""
+    log: dict[str, np.ndarray] = {}
+    for name, logger in handles.loggers.items():
+        data = logger.FindLog(context)
+        if "t" not in log:
+            log["t"] = np.array(data.sample_times())
+        log[name] = np.array(data.data()).T
+    n = min(len(v) for v in log.values())
+    return {k: v[:n] for k, v in log.items()}
+
+
+def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
+    frame = log["task_frame"]
+    nn_flags = np.zeros(len(log["t"]))
+    for name in ("nn_position_diverged", "nn_force_diverged"):
+        if name in log:
+            nn_flags = np.maximum(nn_flags, log[name].max(axis=1))
+    signals = RunSignals(
+        t=log["t"],
+        p_contact=log["p_contact_W"],
+        p_desired=frame[:, TASK_FRAME_SLICES["p_WC_desired"]],
+        on_course=on_course(frame[:, TASK_FRAME_SLICES["phase"]][:, 0]),
+        in_contact=log["contact_area"][:, 0] > 0.0,  # physical contact, not the detector
+        f_normal=log["normal_force"][:, 0],
+        f_desired=handles.config.controller.f_d,
+        tool_axis=log["z_WC"],
+        normal=frame[:, TASK_FRAME_SLICES["normal_W"]],
+        saturated=log["saturated_joints"][:, 0],
+        nn_diverged=nn_flags > 0.5,
+    )
+    out = summarize(signals)
+    out["log_finite"] = bool(all(np.isfinite(v).all() for v in log.values()))
+    out["initial_error_m"] = handles.initial_error_m
+    return out
+
+
+def run_simulation(
+    config: SimulationConfig,
+    out_dir: str | Path | None = None,
+    replay: bool = False,
+    figures: bool = True,
+    progress: bool = True,
+    meshcat=None,
+) -> RunResult:
+    """Builds, runs and (with `out_dir`) saves one simulation. Returns its summary and log."""
+    if replay and meshcat is None:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    t_build = time.perf_counter()
+    diagram, handles = build_afp_diagram(config, meshcat=meshcat)
+    build_s = time.perf_counter() - t_build
+    if out is not None:
+        save_config(config, out / "config.yaml")
+    end = handles.end_time
+    if config.scenario.duration > 0:
+        end = min(end, config.scenario.duration)
+    simulator = Simulator(diagram)
+    if config.realtime_rate > 0:
+        simulator.set_target_realtime_rate(config.realtime_rate)
+    context = simulator.get_mutable_context()
+    set_initial_state(diagram, context, handles)
+    if handles.visualizer is not None and replay:
+        handles.visualizer.StartRecording(set_transforms_while_recording=False)
+    bar = _Progress(end, progress)
+    error: BaseException | None = None
+    t_wall = time.perf_counter()
+    try:
+        simulator.Initialize()
+        t = 0.0
+        chunk = 0.25
+        while t < end - 1e-12:
+            t = min(t + chunk, end)
+            simulator.AdvanceTo(t)
+            bar.update(t)
+    except (Exception, KeyboardInterrupt) as e:  # keep what was logged, then re-raise
+        error = e
+    wall = time.perf_counter() - t_wall
+    bar.close()
+    sim_time = context.get_time()
+
+    log = collect_log(handles, context)
+    summary = summarize_log(log, handles) if len(log["t"]) > 1 else {}
+    summary.update(
+        scenario=config.scenario.name,
+        test=config.scenario.test,
+        controller=config.controller.type,
+        sim_time_s=sim_time,
+        wall_time_s=wall,
+        realtime_factor=sim_time / wall if wall > 0 else float("nan"),
+        build_time_s=build_s,
+        completed=error is None,
+    )
+    if error is not None:
+        summary["error"] = f"{type(error).__name__}: {error}"
+    result = RunResult(summary=summary, log=log, handles=handles, out_dir=out)
+    if out is not None:
+        np.savez_compressed(out / "log.npz", **log)
+        result.files["log"] = str(out / "log.npz")
+        if figures and len(log["t"]) > 1:
+            from afp_drake.plots import run_figures
+
+            result.files["figures"] = str(run_figures(log, handles, out / "figures"))
+        if handles.visualizer is not None and replay:
+            handles.visualizer.StopRecording()
+            handles.visualizer.PublishRecording()
+            html = out / "replay.html"
+            html.write_text(meshcat.StaticHtml())
+            result.files["replay"] = str(html)
+        (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        result.files["summary"] = str(out / "summary.json")
+    if error is not None:
+        raise error
+    return result
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+SUMMARY_LINES = (
+    ("rmse_xyz_m", "path RMSE in contact", 1e3, "mm"),
+    ("rmse_xyz_all_m", "path RMSE, whole run", 1e3, "mm"),
+    ("force_mean_n", "mean normal force", 1.0, "N"),
+    ("force_rmse_pct", "force RMSE", 1.0, "% of f_d"),
+    ("phi_rms_deg", "tool angle |φ − 90°| RMS", 1.0, "°"),
+    ("settling_time_s", "settling time", 1.0, "s"),
+    ("torque_saturation_steps", "saturated steps", 1.0, ""),
+    ("contact_losses", "contact losses", 1.0, ""),
+    ("realtime_factor", "realtime factor", 1.0, ""),
+)
+
+
+def format_summary(summary: dict) -> str:
+    lines = [
+        f"Scenario {summary.get('scenario')} test {summary.get('test')}, "
+        f"{summary.get('controller')}: {summary.get('sim_time_s', 0):.1f} s simulated"
+    ]
+    for key, label, scale, unit in SUMMARY_LINES:
+        v = summary.get(key)
+        if v is None:
+            continue
+        lines.append(f"  {label:28s} {v * scale:10.4g} {unit}")
+    lines.append(f"  {'NN diverged':28s} {summary.get('nn_diverged')}")
+    return "\n".join(lines)
+
+
+def _config_from_args(args: argparse.Namespace) -> SimulationConfig:
+    if args.config:
+        config = load_config(args.config)
+    else:
+        config = preset(args.scenario, args.test, args.controller)
+    if args.duration is not None:
+        if args.duration < 0:
+            raise AfpInputError(f"--duration {args.duration} must be ≥ 0 s")
+        config.scenario.duration = args.duration
+    return config
+
+
+def _run_cli(args: argparse.Namespace) -> int:
+    config = _config_from_args(args)
+    out = Path(args.out)
+    result = run_simulation(config, out, replay=not args.no_replay, progress=not args.quiet)
+    print(format_summary(result.summary))
+    for kind, path in result.files.items():
+        print(f"  {kind}: {path}")
+    return 0
+
+
+def register_cli(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate one scenario/test/controller and write log, summary, figures, replay",
+        description="Simulate the AFP cell under the hybrid controller (SPEC §5-7).",
+    )
+    p.add_argument("--scenario", choices=SCENARIOS, default="II")
+    p.add_argument("--test", type=int, choices=(1, 2, 3), default=3)
+    p.add_argument("--controller", choices=CONTROLLERS, default="pid-nn")
+    p.add_argument("--config", default="", help="a config.yaml (overrides the presets)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated time (s); longer than one pass runs the course back and forth",
+    )
+    p.add_argument("--out", default="results/simulate", help="output directory")
+    p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_cli)
