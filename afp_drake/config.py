@@ -96,8 +96,8 @@ class ControllerConfig:
     #: Feed-forward gravity compensation g(q) of arm + head (see README: the PID alone
     #: would sag 0.4 rad on J2 under the paper's gains).
     gravity_compensation: bool = True
-    contact_f_on: float = 2.0  # N, contact detected above
-    contact_f_off: float = 0.5  # N, contact lost below
+    contact_f_on: float = 0.5  # N, contact detected above
+    contact_f_off: float = 0.2  # N, contact lost below
     #: samples the force must call for a switch (the F/T reading carries the tool's
     #: inertia in fast free motion: several N for the 1 kg head)
     contact_dwell: int = 10

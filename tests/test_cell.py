@@ -4,34 +4,24 @@ import numpy as np
 import pytest
 import trimesh
 from numpy.testing import assert_allclose
-from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    MultibodyPlantConfig,
-)
+from pydrake.math import RollPitchYaw
 from pydrake.multibody.tree import (
-    FixedOffsetFrame,
     JointActuatorIndex,
-    PrismaticJoint,
     RevoluteJoint,
-    SpatialInertia,
-    UnitInertia,
 )
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from afp_drake.cell import (
     CellConfig,
     PartConfig,
     RollerConfig,
     add_afp_cell,
-    add_afp_head,
-    add_rigid_part,
 )
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig
 from afp_drake.mesh_io import load_part_mesh
+from afp_drake.press_rig import build_slider_press, roller_compression
 from afp_drake.workpiece import PartPlacement
 
 HALF_PI = np.pi / 2
@@ -166,55 +156,8 @@ def test_cell_with_head_and_part(plate_stl):
 
 
 def build_press_rig(plate_stl, press_force, roller=None, sensor_config=None):
-    """The head on a vertical slider above a plate, tool pointing down; the slider
-    actuator carries the moving weight and presses with a known extra force."""
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback"),
-        builder,
-    )
-    carriage = plant.AddRigidBody(
-        "carriage", SpatialInertia(0.5, np.zeros(3), UnitInertia(0.01, 0.01, 0.01))
-    )
-    slider = plant.AddJoint(
-        PrismaticJoint("slider", plant.world_frame(), carriage.body_frame(), [0, 0, 1])
-    )
-    plant.AddJointActuator("slider_drive", slider)
-    mount = plant.AddFrame(
-        FixedOffsetFrame(
-            "mount", carriage.body_frame(), RigidTransform(RollPitchYaw(np.pi, 0, 0), [0, 0, 0])
-        )
-    )
-    head, contact_frame = add_afp_head(plant, mount, roller or RollerConfig())
-    add_rigid_part(plant, load_part_mesh(plate_stl), RigidTransform(), PartConfig())
-    plant.Finalize()
-    weld = plant.GetJointByName("ft_sensor_weld", head)
-    from afp_drake.cell import _distal_mass_properties
-
-    tool_mass, p_SCm, M_tool = _distal_mass_properties(plant, weld)
-    sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, tool_mass, p_SCm, sensor_config))
-    builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
-    builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
-    if sensor_config is not None and sensor_config.inertia_compensation:
-        builder.Connect(
-            plant.get_body_spatial_velocities_output_port(),
-            sensor.GetInputPort("body_spatial_velocities"),
-        )
-        builder.Connect(
-            plant.get_body_spatial_accelerations_output_port(),
-            sensor.GetInputPort("body_spatial_accelerations"),
-        )
-    moving_mass = 0.5 + 1.5
-    g = 9.81
-    drive = builder.AddSystem(ConstantVectorSource([moving_mass * g - press_force]))
-    builder.Connect(drive.get_output_port(), plant.get_actuation_input_port())
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    plant_context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
-    # Contact frame just at the plate's surface.
-    X_carriage_C = 0.040 + 0.110 + (roller or RollerConfig()).radius
-    slider.set_translation(plant_context, X_carriage_C)
-    return simulator, plant, sensor
+    rig = build_slider_press(plate_stl, press_force, roller, sensor_config)
+    return rig.simulator, rig.plant, rig.sensor
 
 
 def _window_mean(simulator, plant, sensor, t_end, n=200):
@@ -401,8 +344,12 @@ def test_inertia_compensation_reads_zero_in_fast_free_motion():
     for name, compensate in (("weight_only", False), ("dynamics", True)):
         s = builder.AddSystem(
             ForceTorqueSensor(
-                plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm,
-                FtSensorConfig(inertia_compensation=compensate), cell.M_SToolSo_S,
+                plant,
+                cell.ft_weld,
+                cell.tool_mass,
+                cell.p_SToolcm,
+                FtSensorConfig(inertia_compensation=compensate),
+                cell.M_SToolSo_S,
             )
         )
         builder.Connect(plant.get_reaction_forces_output_port(), s.get_input_port(0))
@@ -437,3 +384,15 @@ def test_inertia_compensation_reads_zero_in_fast_free_motion():
     # Measured 0.047 N: the plant's sampled accelerations and reaction forces agree to
     # within about 1 % of the inertial load, far below contact detection's 2 N.
     assert worst["dynamics"] < 0.1
+
+
+def test_roller_compression_at_10N_matches_hertzian_line_contact_scale():
+    """The calibrated compression is the roller model's: about (F / K)^(2/3) with
+    K = (4/3) E w sqrt(2/r) for a cylinder's hydroelastic field (0.58 mm at 10 N); the
+    discretized pressure field makes it deeper, never shallower or 2× deeper."""
+    roller = RollerConfig()
+    depth = roller_compression(roller, 10.0)
+    K = 4 / 3 * roller.hydroelastic_modulus * roller.width * np.sqrt(2 / roller.radius)
+    analytic = (10.0 / K) ** (2 / 3)
+    assert analytic <= depth <= 1.5 * analytic
+    assert roller_compression(roller, 20.0) > depth
