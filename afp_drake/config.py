@@ -101,6 +101,12 @@ class ControllerConfig:
     #: samples the force must call for a switch (the F/T reading carries the tool's
     #: inertia in fast free motion: several N for the 1 kg head)
     contact_dwell: int = 10
+    #: Put C's course reference at the roller's compression under f_d (calibrated on the
+    #: press rig), so the position branch does not fight the force branch along the normal.
+    reference_at_compression: bool = True
+    #: Task mode: remove the error along the force-controlled directions from the
+    #: position branch's reference (no wind-up of its integrators along the normal).
+    select_position_error: bool = True
     pid: PidConfig = field(default_factory=PidConfig)
     force_pi: ForcePiConfig = field(default_factory=ForcePiConfig)
     nn_position: NnConfig = field(default_factory=NnConfig)

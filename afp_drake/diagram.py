@@ -20,6 +20,7 @@ closed loop's response to the initial error; the selection is gated by the conta
 so until the roller touches, the arm is under pure position control.
 """
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,12 +45,14 @@ from afp_drake.controllers import (
     BackpropCompensator,
     ContactState,
     ForcePi,
+    HybridPositionReference,
     JointPid,
     PerturbationSource,
     SelectionMixer,
 )
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.ft_sensor import ForceTorqueSensor
+from afp_drake.press_rig import roller_compression
 from afp_drake.reference import CoursePath, tool_rotation
 from afp_drake.task_frame import (
     TASK_FRAME_SIZE,
@@ -110,6 +113,11 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig):
     """(paths, trajectory, q0, X_WC0, initial error) for the scenario."""
     paths = _passes_for_duration(scenario_paths(config), config)
     s = config.scenario
+    if config.controller.reference_at_compression:
+        config = copy.deepcopy(config)
+        config.trajectory.contact_depth = roller_compression(
+            config.cell.roller, config.controller.f_d
+        )
     # The yaw the arm can reach at the first course start fixes the initial orientation.
     probe = plan_afp_trajectory(cell, paths[:1], None, config.trajectory)
     first = probe.reference.course_segments()[0]
@@ -216,11 +224,26 @@ def build_afp_diagram(
             tau_limit=max(LWA4P_EFFORT_LIMITS),
         ),
     )
+    task_mode = c.selection_mode == "task"
+    q_d_port, v_d_port = q_d_split.get_output_port(0), q_d_split.get_output_port(1)
+    if task_mode and c.select_position_error:
+        hybrid = builder.AddNamedSystem(
+            "hybrid_reference", HybridPositionReference(n, damping=c.mixer_damping)
+        )
+        builder.Connect(q_d_port, hybrid.GetInputPort("q_d"))
+        builder.Connect(v_d_port, hybrid.GetInputPort("v_d"))
+        builder.Connect(q_port, hybrid.GetInputPort("q"))
+        builder.Connect(v_port, hybrid.GetInputPort("v"))
+        builder.Connect(kin.GetOutputPort("J_C"), hybrid.GetInputPort("J_C"))
+        builder.Connect(
+            contact.GetOutputPort("in_contact"), hybrid.GetInputPort("selection_enabled")
+        )
+        q_d_port = hybrid.GetOutputPort("q_d_hybrid")
+        v_d_port = hybrid.GetOutputPort("v_d_hybrid")
     builder.Connect(q_port, pid.GetInputPort("q"))
     builder.Connect(v_port, pid.GetInputPort("v"))
-    builder.Connect(q_d_split.get_output_port(0), pid.GetInputPort("q_d"))
-    builder.Connect(q_d_split.get_output_port(1), pid.GetInputPort("v_d"))
-    task_mode = c.selection_mode == "task"
+    builder.Connect(q_d_port, pid.GetInputPort("q_d"))
+    builder.Connect(v_d_port, pid.GetInputPort("v_d"))
     f_d = builder.AddNamedSystem("f_d", ConstantVectorSource([c.f_d]))
     pi = builder.AddNamedSystem(
         "force_pi",
@@ -243,7 +266,7 @@ def build_afp_diagram(
     }
     if c.type == "pid-nn":
         nn_q = builder.AddNamedSystem("nn_position", _compensator(c.nn_position, n, ts))
-        builder.Connect(q_d_split.get_output_port(0), nn_q.GetInputPort("x_d"))
+        builder.Connect(q_d_port, nn_q.GetInputPort("x_d"))
         builder.Connect(q_port, nn_q.GetInputPort("x"))
         builder.Connect(tau_q_port, nn_q.GetInputPort("u_c"))
         n_force = 1 if task_mode else n

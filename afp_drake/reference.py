@@ -119,6 +119,10 @@ class Segment:
     def velocity(self, t: float) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def contact_point(self, t: float) -> np.ndarray:
+        """Where the roller should touch the part (on a course), else where C should be."""
+        return self.pose(t).translation()
+
 
 @dataclass
 class FreeMotionSegment(Segment):
@@ -156,12 +160,19 @@ class HoldSegment(Segment):
 
 @dataclass
 class CourseSegment(Segment):
-    """The tool on the course at feed rate v, ramping in and out over `ramp` seconds."""
+    """The tool on the course at feed rate v, ramping in and out over `ramp` seconds.
+
+    C's reference sits `depth` inside the part along the normal: the compliant roller's
+    compression at the desired force, so that pressing at f_d the position error along the
+    normal is zero (the force controller sets the depth, the position controller must not
+    fight it). The contact point itself stays on the surface.
+    """
 
     path: CoursePath = None
     feed_rate: float = 0.01
     ramp: float = 0.3
     flip_yaw: bool = False
+    depth: float = 0.0
 
     @staticmethod
     def duration_for(length: float, feed_rate: float, ramp: float) -> float:
@@ -188,7 +199,11 @@ class CourseSegment(Segment):
     def pose(self, t: float) -> RigidTransform:
         s, _ = self.arc_length(t)
         p, n, tan = self.path.at(float(s))
-        return RigidTransform(tool_rotation(n, tan, self.flip_yaw), p)
+        return RigidTransform(tool_rotation(n, tan, self.flip_yaw), p - self.depth * n)
+
+    def contact_point(self, t: float) -> np.ndarray:
+        s, _ = self.arc_length(t)
+        return self.path.at(float(s))[0]
 
     def velocity(self, t: float) -> np.ndarray:
         s, sdot = self.arc_length(t)

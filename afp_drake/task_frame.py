@@ -26,7 +26,7 @@ from afp_drake.reference import CartesianReference, Phase
 
 TASK_FRAME_SIZE = 18
 TASK_FRAME_SLICES = {
-    "p_WC_desired": slice(0, 3),
+    "p_WC_desired": slice(0, 3),  # desired contact point (on the surface on a course)
     "normal_W": slice(3, 6),
     "R_WT": slice(6, 15),
     "phase": slice(15, 16),
@@ -45,7 +45,9 @@ def sample_reference(
         seg = reference.segment_at(float(t))
         X = seg.pose(float(min(max(t, reference.start_time), reference.end_time)))
         R = X.rotation().matrix()
-        values[0:3, k] = X.translation()
+        values[0:3, k] = seg.contact_point(
+            float(min(max(t, reference.start_time), reference.end_time))
+        )
         values[3:6, k] = -R[:, 2]
         values[6:15, k] = R.ravel()
         values[15, k] = float(seg.phase)

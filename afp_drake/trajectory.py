@@ -59,6 +59,9 @@ class TrajectoryConfig:
     max_refinements: int = 5
     joint_margin: float = JOINT_LIMIT_MARGIN  # rad from the joint limits
     alternate_directions: bool = True  # lay course i+1 from the end near course i's end
+    #: C's reference this far inside the part on courses (m): the roller's compression at
+    #: the desired force (see reference.CourseSegment).
+    contact_depth: float = 0.0
 
     def validate(self) -> None:
         for name in (
@@ -76,6 +79,10 @@ class TrajectoryConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise AfpInputError(f"trajectory.{name} = {v!r} must be a positive number")
+        if not (np.isfinite(self.contact_depth) and 0 <= self.contact_depth < 0.01):
+            raise AfpInputError(
+                f"trajectory.contact_depth = {self.contact_depth!r} must be in [0, 0.01) m"
+            )
         if self.joint_margin < 0:
             raise AfpInputError(f"trajectory.joint_margin = {self.joint_margin} must be ≥ 0")
 
@@ -130,7 +137,7 @@ def build_reference(
 
     for i, (path, flip) in enumerate(zip(paths, flips, strict=True)):
         p0, n0, t0 = path.at(0.0)
-        X_start = RigidTransform(tool_rotation(n0, t0, flip), p0)
+        X_start = RigidTransform(tool_rotation(n0, t0, flip), p0 - c.contact_depth * n0)
         X_pre = _X_above(X_start, c.standoff)
         if i == 0:
             if X_WC_start is not None:
@@ -158,6 +165,7 @@ def build_reference(
                 path=path,
                 feed_rate=c.feed_rate,
                 ramp=c.feed_ramp,
+                depth=c.contact_depth,
                 flip_yaw=flip,
             )
         )

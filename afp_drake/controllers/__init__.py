@@ -8,6 +8,8 @@ One module a block:
   (§3.2–3.4); the network and both update laws are pure functions in `neural_net`.
 * `selection_mixer.SelectionMixer` — τ = (I − S)τ_q + S τ_f (eq. 12) and saturation;
   `selection_mixer.selection_projector` computes S_joint(q).
+* `hybrid_reference.HybridPositionReference` — the position branch's reference with the
+  error along the force-controlled directions removed (no wind-up there).
 * `contact_state.ContactState` — approach / in contact / lost, with hysteresis.
 * `perturbation_source.PerturbationSource` — Scenario II's external wrench (SPEC §2).
 
@@ -19,6 +21,7 @@ MultibodyPlant's step (`use_sampled_output_ports=True`) and read the same sample
 from afp_drake.controllers.backprop_compensator import BackpropCompensator
 from afp_drake.controllers.contact_state import ContactState
 from afp_drake.controllers.force_pi import ForcePi
+from afp_drake.controllers.hybrid_reference import HybridPositionReference  # noqa: F401
 from afp_drake.controllers.joint_pid import JointPid
 from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCALE
 from afp_drake.controllers.perturbation_source import PerturbationSource
