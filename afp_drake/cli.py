@@ -18,6 +18,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "afp_drake.blade",
     "afp_drake.toolpaths",
     "afp_drake.simulate",
+    "afp_drake.reproduce",
     "afp_drake.cell_demo",
 )
 

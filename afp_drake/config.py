@@ -73,8 +73,8 @@ class ForcePiConfig:
 class NnConfig:
     """One BackpropCompensator (SPEC §3): λ (output_gain), α or β (learning_rate)."""
 
-    output_gain: list[float] = field(default_factory=lambda: [10.0] * 6)
-    learning_rate: list[float] = field(default_factory=lambda: [0.5] * 6)
+    output_gain: list[float] = field(default_factory=lambda: [10.0] * 4 + [5.0] * 2)
+    learning_rate: list[float] = field(default_factory=lambda: [0.002] * 4 + [0.01] * 2)
     activation: str = "bipolar"
     update_rule: str = "backprop"
     input_scale: list[float] = field(default_factory=lambda: list(JOINT_INPUT_SCALE))
@@ -112,7 +112,7 @@ class ControllerConfig:
     nn_position: NnConfig = field(default_factory=NnConfig)
     nn_force: NnConfig = field(
         default_factory=lambda: NnConfig(
-            output_gain=[5.0], learning_rate=[0.5], input_scale=list(FORCE_INPUT_SCALE)
+            output_gain=[10.0], learning_rate=[0.001], input_scale=list(FORCE_INPUT_SCALE)
         )
     )
 

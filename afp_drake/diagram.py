@@ -138,7 +138,7 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig):
             cell, paths, X_WC0, config.trajectory, hold_at_start=s.hold_at_start
         )
         q0 = traj.q_start
-    error = float(np.linalg.norm(p_init - traj.reference.pose(0.0).translation()))
+    error = float(np.linalg.norm(p_init - traj.reference.segments[0].contact_point(0.0)))
     return paths, traj, q0, X_WC0, error
 
 

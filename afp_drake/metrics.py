@@ -69,6 +69,19 @@ class RunSignals:
     normal: np.ndarray  # (n, 3) desired surface normal (out of the part)
     saturated: np.ndarray  # (n,) joints saturated this step
     nn_diverged: np.ndarray  # (n,) any NN channel diverged
+    course_index: np.ndarray | None = None  # (n,) index of the reference's course
+    course_names: list[str] | None = None  # name per course index
+
+
+def _contact_phase(on: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """From the first contact during a course to the end of the courses, on course."""
+    phase = np.zeros(len(on), dtype=bool)
+    first = np.flatnonzero(on & contact)
+    if len(first):
+        last_on = np.flatnonzero(on)[-1]
+        phase[first[0] : last_on + 1] = True
+        phase &= on
+    return phase
 
 
 def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float = 2.5e-4) -> dict:
@@ -82,11 +95,7 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
     on = np.asarray(s.on_course, dtype=bool)
     contact = np.asarray(s.in_contact, dtype=bool)
     first = np.flatnonzero(on & contact)
-    phase = np.zeros(n, dtype=bool)
-    if len(first):
-        last_on = np.flatnonzero(on)[-1]
-        phase[first[0] : last_on + 1] = True
-        phase &= on
+    phase = _contact_phase(on, contact)
     err = np.linalg.norm(s.p_contact - s.p_desired, axis=1)
     f_err = s.f_normal - s.f_desired
     phi = deviation_angle_deg(s.tool_axis, s.normal)
@@ -113,4 +122,34 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
     }
     out["force_rmse_pct"] = 100.0 * out["force_rmse_n"] / s.f_desired
     out["force_overshoot_pct"] = 100.0 * out["force_overshoot_n"] / s.f_desired
+    if s.course_index is not None:
+        out["per_course"] = _per_course(s, err, f_err, phi)
     return out
+
+
+def _per_course(s: RunSignals, err, f_err, phi) -> list[dict]:
+    """The contact-phase metrics of each course of the run (each from its own first
+    contact to its end)."""
+    index = np.asarray(s.course_index).round().astype(int)
+    on = np.asarray(s.on_course, dtype=bool)
+    contact = np.asarray(s.in_contact, dtype=bool)
+    rows = []
+    for k in sorted(set(index[on].tolist())):
+        phase = _contact_phase(on & (index == k), contact)
+        name = s.course_names[k] if s.course_names and k < len(s.course_names) else str(k)
+        if not phase.any():
+            rows.append({"course": name, "index": k, "contact": False})
+            continue
+        rows.append(
+            {
+                "course": name,
+                "index": k,
+                "contact": True,
+                "rmse_xyz_m": float(np.sqrt(np.mean(err[phase] ** 2))),
+                "force_rmse_n": float(np.sqrt(np.mean(f_err[phase] ** 2))),
+                "force_rmse_pct": float(100 * np.sqrt(np.mean(f_err[phase] ** 2)) / s.f_desired),
+                "phi_rms_deg": float(np.sqrt(np.mean((phi[phase] - 90.0) ** 2))),
+                "contact_losses": count_rising(phase & ~contact),
+            }
+        )
+    return rows

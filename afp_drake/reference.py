@@ -23,6 +23,7 @@ from enum import IntEnum
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, Slerp
 
 from afp_drake.errors import AfpInputError
 from afp_drake.kinematics import R_WC_from_normal_tangent
@@ -123,6 +124,13 @@ class Segment:
         """Where the roller should touch the part (on a course), else where C should be."""
         return self.pose(t).translation()
 
+    def sample(self, times: np.ndarray):
+        """Vectorised poses at `times`: (p_WC (N×3), R_WC (N×3×3), contact point (N×3))."""
+        poses = [self.pose(float(t)) for t in times]
+        p = np.array([X.translation() for X in poses]).reshape(-1, 3)
+        R = np.array([X.rotation().matrix() for X in poses]).reshape(-1, 3, 3)
+        return p, R, p.copy()
+
 
 @dataclass
 class FreeMotionSegment(Segment):
@@ -146,6 +154,17 @@ class FreeMotionSegment(Segment):
         _, ds, _ = quintic(self._tau(t))
         return (self.X_b.translation() - self.X_a.translation()) * ds / max(self.duration, 1e-12)
 
+    def sample(self, times: np.ndarray):
+        s, _, _ = quintic(self._tau(np.asarray(times, dtype=float)))
+        s = np.atleast_1d(s)
+        pa, pb = self.X_a.translation(), self.X_b.translation()
+        p = (1 - s)[:, None] * pa + s[:, None] * pb
+        rotations = Rotation.from_matrix(
+            [self.X_a.rotation().matrix(), self.X_b.rotation().matrix()]
+        )
+        R = Slerp([0.0, 1.0], rotations)(np.clip(s, 0.0, 1.0)).as_matrix()
+        return p, R, p.copy()
+
 
 @dataclass
 class HoldSegment(Segment):
@@ -156,6 +175,11 @@ class HoldSegment(Segment):
 
     def velocity(self, t: float) -> np.ndarray:
         return np.zeros(3)
+
+    def sample(self, times: np.ndarray):
+        n = len(times)
+        p = np.tile(self.X.translation(), (n, 1))
+        return p, np.tile(self.X.rotation().matrix(), (n, 1, 1)), p.copy()
 
 
 @dataclass
@@ -209,6 +233,17 @@ class CourseSegment(Segment):
         s, sdot = self.arc_length(t)
         _, _, tan = self.path.at(float(s))
         return tan * float(sdot)
+
+    def sample(self, times: np.ndarray):
+        s, _ = self.arc_length(np.asarray(times, dtype=float))
+        p, n, tan = self.path.at(np.atleast_1d(s))
+        z = -n
+        x = -tan if self.flip_yaw else tan
+        x = x - np.sum(x * z, axis=1, keepdims=True) * z
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        y = np.cross(z, x)
+        R = np.stack([x, y, z], axis=2)  # columns x, y, z
+        return p - self.depth * n, R, p
 
 
 class CartesianReference:

@@ -100,6 +100,8 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
         normal=frame[:, TASK_FRAME_SLICES["normal_W"]],
         saturated=log["saturated_joints"][:, 0],
         nn_diverged=nn_flags > 0.5,
+        course_index=frame[:, TASK_FRAME_SLICES["course_index"]][:, 0],
+        course_names=[seg.path.name for seg in handles.trajectory.reference.course_segments()],
     )
     out = summarize(signals)
     out["log_finite"] = bool(all(np.isfinite(v).all() for v in log.values()))

@@ -41,18 +41,23 @@ def sample_reference(
     """The reference at times 0, dt, …, end: (times, values TASK_FRAME_SIZE × n)."""
     times = np.arange(0.0, reference.end_time + 0.5 * dt, dt)
     values = np.zeros((TASK_FRAME_SIZE, len(times)))
-    for k, t in enumerate(times):
-        seg = reference.segment_at(float(t))
-        X = seg.pose(float(min(max(t, reference.start_time), reference.end_time)))
-        R = X.rotation().matrix()
-        values[0:3, k] = seg.contact_point(
-            float(min(max(t, reference.start_time), reference.end_time))
-        )
-        values[3:6, k] = -R[:, 2]
-        values[6:15, k] = R.ravel()
-        values[15, k] = float(seg.phase)
-        values[16, k] = float(seg.course_index)
-        values[17, k] = 1.0 if seg.phase == Phase.COURSE else 0.0
+    clipped = np.clip(times, reference.start_time, reference.end_time)
+    index = np.clip(
+        np.searchsorted([seg.t0 for seg in reference.segments], clipped, side="right") - 1,
+        0,
+        len(reference.segments) - 1,
+    )
+    for i, seg in enumerate(reference.segments):
+        mask = index == i
+        if not mask.any():
+            continue
+        _, R, contact = seg.sample(clipped[mask])
+        values[0:3, mask] = contact.T
+        values[3:6, mask] = -R[:, :, 2].T
+        values[6:15, mask] = R.reshape(-1, 9).T
+        values[15, mask] = float(seg.phase)
+        values[16, mask] = float(seg.course_index)
+        values[17, mask] = 1.0 if seg.phase == Phase.COURSE else 0.0
     return times, values
 
 

@@ -154,3 +154,15 @@ def test_unreachable_initial_pose_is_named(cell):
 def test_bad_trajectory_config_is_named(cell):
     with pytest.raises(AfpInputError, match="trajectory.feed_rate"):
         plan_afp_trajectory(cell, [cylinder_course(0.0)], None, TrajectoryConfig(feed_rate=-1))
+
+
+def test_vectorised_samples_equal_the_poses(planned):
+    """The task-frame source samples each segment vectorised; it must equal pose(t)."""
+    for seg in planned.reference.segments:
+        times = np.linspace(seg.t0, seg.t1, 7)
+        p, R, contact = seg.sample(times)
+        for k, t in enumerate(times):
+            X = seg.pose(float(t))
+            assert_allclose(p[k], X.translation(), atol=1e-12)
+            assert_allclose(R[k], X.rotation().matrix(), atol=1e-9)
+            assert_allclose(contact[k], seg.contact_point(float(t)), atol=1e-12)

@@ -1,0 +1,164 @@
+"""`afp-drake reproduce`: the paper's experiments end to end (SPEC §5-7).
+
+Scenario II, tests 1-3, PID/PI against PID/PI + NN with the same gains, and Scenario I
+(T1-T6 in one run) for both controllers. Each run writes its own folder under
+DIR/runs/; DIR gets table.md, table.csv and rmse_bars.png (paper Figure 25).
+`--jobs N` runs the independent simulations in N processes.
+"""
+
+import argparse
+import csv
+import json
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+from afp_drake.config import preset
+from afp_drake.errors import AfpInputError
+
+#: (scenario, test, controller) of every run, in table order.
+RUNS = tuple(
+    [("II", test, ctrl) for test in (1, 2, 3) for ctrl in ("pid", "pid-nn")]
+    + [("I", 1, ctrl) for ctrl in ("pid", "pid-nn")]
+)
+
+
+def run_name(scenario: str, test: int, controller: str) -> str:
+    return (
+        f"scenario{scenario}_test{test}_{controller}"
+        if scenario == "II"
+        else (f"scenario{scenario}_{controller}")
+    )
+
+
+def _one(job: tuple) -> dict:
+    scenario, test, controller, out, duration = job
+    from afp_drake.simulate import run_simulation
+
+    config = preset(scenario, test, controller)
+    if duration:
+        config.scenario.duration = duration
+    t0 = time.perf_counter()
+    try:
+        result = run_simulation(config, out, replay=False, progress=False)
+        summary = result.summary
+    except Exception as e:  # a failed run is reported in the table, the others go on
+        summary = {"error": f"{type(e).__name__}: {e}", "completed": False}
+    summary.update(scenario=scenario, test=test, controller=controller, folder=str(out))
+    summary.setdefault("wall_time_s", time.perf_counter() - t0)
+    print(
+        f"  done: {run_name(scenario, test, controller)} "
+        f"({summary.get('wall_time_s', 0):.0f} s wall)",
+        file=sys.stderr,
+        flush=True,
+    )
+    return summary
+
+
+def reproduce(out_dir: str | Path, jobs: int = 1, duration: float = 0.0) -> list[dict]:
+    out = Path(out_dir)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    work = [(s, t, c, out / "runs" / run_name(s, t, c), duration) for s, t, c in RUNS]
+    print(f"reproduce: {len(work)} runs with {jobs} process(es)", file=sys.stderr)
+    if jobs > 1:
+        ctx = multiprocessing.get_context("spawn")
+        with ctx.Pool(jobs) as pool:
+            rows = pool.map(_one, work, chunksize=1)
+    else:
+        rows = [_one(w) for w in work]
+    write_tables(rows, out)
+    from afp_drake.plots import rmse_bars
+
+    rmse_bars([r for r in rows if "rmse_xyz_m" in r], out / "rmse_bars.png")
+    return rows
+
+
+COLUMNS = (
+    ("rmse_xyz_m", "RMSE_xyz contact (mm)", 1e3),
+    ("rmse_xyz_all_m", "RMSE_xyz whole run (mm)", 1e3),
+    ("force_rmse_pct", "force RMSE (% f_d)", 1.0),
+    ("force_mean_n", "mean force (N)", 1.0),
+    ("phi_rms_deg", "|φ−90°| RMS (°)", 1.0),
+    ("settling_time_s", "settling (s)", 1.0),
+    ("torque_saturation_steps", "saturated steps", 1.0),
+    ("contact_losses", "contact losses", 1.0),
+    ("nn_diverged", "NN diverged", None),
+    ("realtime_factor", "realtime factor", 1.0),
+)
+
+
+def _cell(value, scale):
+    if value is None:
+        return "–"
+    if scale is None or isinstance(value, bool):
+        return str(value)
+    if isinstance(value, float) and value != value:  # NaN
+        return "–"
+    return f"{value * scale:.4g}"
+
+
+def write_tables(rows: list[dict], out: Path) -> None:
+    header = ["run", *[label for _, label, _ in COLUMNS]]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    csv_rows = []
+    for r in rows:
+        name = (
+            f"Scenario II test {r['test']} {r['controller']}"
+            if r["scenario"] == "II"
+            else f"Scenario I {r['controller']}"
+        )
+        if "error" in r and "rmse_xyz_m" not in r:
+            lines.append(f"| {name} | failed: {r['error']} |" + " |" * (len(COLUMNS) - 1))
+            csv_rows.append({"run": name, "error": r["error"]})
+            continue
+        cells = [_cell(r.get(k), s) for k, _, s in COLUMNS]
+        lines.append("| " + " | ".join([name, *cells]) + " |")
+        csv_rows.append({"run": name, **{k: r.get(k) for k, _, _ in COLUMNS}})
+        for course in r.get("per_course", []) if r["scenario"] == "I" else []:
+            if not course.get("contact"):
+                lines.append(f"| &nbsp;&nbsp;{course['course']} | no contact |" + " |" * 9)
+                continue
+            sub = {
+                "rmse_xyz_m": course["rmse_xyz_m"],
+                "force_rmse_pct": course["force_rmse_pct"],
+                "phi_rms_deg": course["phi_rms_deg"],
+                "contact_losses": course["contact_losses"],
+            }
+            cells = [_cell(sub.get(k), s) if k in sub else "" for k, _, s in COLUMNS]
+            lines.append("| " + " | ".join([f"&nbsp;&nbsp;{course['course']}", *cells]) + " |")
+            csv_rows.append({"run": f"{name} {course['course']}", **sub})
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    keys = ["run", *[k for k, _, _ in COLUMNS], "error"]
+    with open(out / "table.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(csv_rows)
+    (out / "summaries.json").write_text(json.dumps(rows, indent=2, default=str) + "\n")
+
+
+def _run_cli(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        raise AfpInputError(f"--jobs {args.jobs} must be ≥ 1")
+    rows = reproduce(args.out, args.jobs, args.duration)
+    print((Path(args.out) / "table.md").read_text())
+    print(f"table: {Path(args.out) / 'table.md'}, {Path(args.out) / 'table.csv'}")
+    print(f"figure: {Path(args.out) / 'rmse_bars.png'}")
+    return 0 if all(r.get("completed", True) for r in rows) else 1
+
+
+def register_cli(subparsers) -> None:
+    p = subparsers.add_parser(
+        "reproduce",
+        help="run the paper's Scenario II (3 tests × 2 controllers) and Scenario I",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=0.0,
+        help="simulated time per run (s); 0: approach plus one pass (default)",
+    )
+    p.set_defaults(func=_run_cli)
