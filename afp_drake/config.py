@@ -81,6 +81,9 @@ class NnConfig:
     estimate_plant_sign: bool = False
     weight_bound: float = 100.0
     seed: int = 0
+    #: |e| the learning step uses is clipped here (units of e; 0 means no clip: the
+    #: paper's law). See BackpropCompensator.
+    error_clip: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -260,6 +263,8 @@ def validate_config(config: SimulationConfig) -> None:
         _vector(f"controller.{label}.output_gain", nn.output_gain, n, positive=True)
         _vector(f"controller.{label}.learning_rate", nn.learning_rate, n, nonnegative=True)
         _vector(f"controller.{label}.input_scale", nn.input_scale, 9, nonnegative=True)
+        if nn.error_clip:
+            _vector(f"controller.{label}.error_clip", nn.error_clip, n, positive=True)
         if nn.activation not in ("sigmoid", "bipolar"):
             raise AfpInputError(
                 f"controller.{label}.activation = {nn.activation!r}; use 'sigmoid' or 'bipolar'"

@@ -329,6 +329,8 @@ def build_afp_diagram(
             direction_W=p.direction_W,
         ),
     )
+    # The paper's disturbance acts at the contact point: only while in contact.
+    builder.Connect(contact.GetOutputPort("in_contact"), pert.GetInputPort("enabled"))
     builder.Connect(
         pert.GetOutputPort("applied_spatial_force"), plant.get_applied_spatial_force_input_port()
     )
@@ -411,6 +413,7 @@ def _compensator(nn, n_channels: int, time_step: float) -> BackpropCompensator:
         estimate_plant_sign=nn.estimate_plant_sign,
         weight_bound=nn.weight_bound,
         seed=nn.seed,
+        error_clip=nn.error_clip if nn.error_clip else np.inf,
     )
 
 

@@ -64,6 +64,13 @@ class FtSensorConfig:
             raise AfpInputError(f"ft_sensor.period = {self.period!r} must be > 0")
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs ~10 µs on 3-vectors, this ~1 µs)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 class ForceTorqueSensor(LeafSystem):
     """Contact wrench on the tool from the F/T weld's reaction force.
 
@@ -170,26 +177,30 @@ class ForceTorqueSensor(LeafSystem):
 
     def _ideal(self, context: Context, R_WS: np.ndarray) -> np.ndarray:
         F = self._reaction_port.Eval(context)[self._joint_index]
-        if not F.get_coeffs().any():
+        coeffs = F.get_coeffs()  # [M; F] on the tool at So, in S
+        if not coeffs.any():
             # The plant's sampled reaction forces are all zero until its first step
             # (events at t = 0 see them so). A weld carrying the tool's weight is never
             # exactly unloaded, so this is "no sample yet": report no contact.
             return np.zeros(6)
-        w_S = R_WS.T @ self._weight_W  # tool weight in S
-        f = -F.translational() - w_S
-        m = -F.rotational() - np.cross(self._p_SCm, w_S)
+        R_SW = R_WS.T
+        w_S = R_SW @ self._weight_W  # tool weight in S
+        out = np.empty(6)
+        out[:3] = -coeffs[3:] - w_S
+        out[3:] = -coeffs[:3] - _cross(self._p_SCm, w_S)
         if self._config.inertia_compensation:
             # Newton-Euler of the rigid tool about So: F_contact = −F_r − W + M A + bias.
             V = self._velocities_port.Eval(context)[self._body_index]
             A = self._accelerations_port.Eval(context)[self._body_index]
-            R_SW = R_WS.T
             w = R_SW @ V.rotational()
-            alpha = R_SW @ A.rotational()
-            a = R_SW @ A.translational()
+            A_S = np.empty(6)
+            A_S[:3] = R_SW @ A.rotational()
+            A_S[3:] = R_SW @ A.translational()
+            MA = self._M @ A_S  # [I α + c × a; m a + α × c] with c = m p_SCm
             mc = self._tool_mass * self._p_SCm
-            f += self._tool_mass * a + np.cross(alpha, mc) + np.cross(w, np.cross(w, mc))
-            m += self._I_S @ alpha + np.cross(mc, a) + np.cross(w, self._I_S @ w)
-        return np.concatenate([f, m])
+            out[:3] += MA[3:] + _cross(w, _cross(w, mc))
+            out[3:] += MA[:3] + _cross(w, self._I_S @ w)
+        return out
 
     def _calc_cache(self, context: Context, value) -> None:
         out = value.get_mutable_value()

@@ -112,7 +112,8 @@ class BackpropCompensator(ParameterizedSystem):
         estimate_plant_sign (1): 1.0 estimates ĝ online, 0.0 holds plant_sign.
         learning_frozen (1): 1.0 freezes the weights (the delayed signals still shift).
         weight_bound (1): the guard's |w| limit.
-        update_rule "backprop": learning_rate (n): α (position) or β (force), paper 0.5.
+        update_rule "backprop": learning_rate (n): α (position) or β (force), paper 0.5;
+            error_clip (n): |e| the step uses is clipped at this (∞: the paper's law).
         update_rule "lyapunov": sliding_gain (n, 1/s): Λ in s = ė + Λe;
             gain_output, gain_hidden (n, per s per unit of s): K_W, K_V;
             leakage (n, dimensionless): Lewis's e-modification κ (0: the paper's law).
@@ -139,6 +140,7 @@ class BackpropCompensator(ParameterizedSystem):
         gain_output: ArrayLike = 5.0,
         gain_hidden: ArrayLike = 1.0,
         leakage: ArrayLike = 0.0,
+        error_clip: ArrayLike = np.inf,
     ) -> None:
         """
         Args:
@@ -158,6 +160,11 @@ class BackpropCompensator(ParameterizedSystem):
             initial_output_layer: "zero" (v̄ = 0, default) or "pattern" (see
                 `neural_net.initial_weights`).
             sliding_gain, gain_output, gain_hidden, leakage: Λ, K_W, K_V, κ of "lyapunov".
+            error_clip: |e| used by the backprop step is clipped at this (units of e;
+                default ∞, the paper's law). Under a large error (a 0.17 m initial
+                offset) the unclipped step drives the nets into saturation, where
+                o(1 − o) → 0 and they cannot unlearn; the clip bounds how fast they learn
+                without changing the law for small errors.
         """
         super().__init__()
         owner = type(self).__name__
@@ -183,6 +190,9 @@ class BackpropCompensator(ParameterizedSystem):
             "estimate_plant_sign": np.array([float(bool(estimate_plant_sign))]),
             "learning_frozen": np.array([float(bool(learning_frozen))]),
             "weight_bound": as_vector(owner, "weight_bound", weight_bound, 1, positive=True),
+            "error_clip": as_vector(
+                owner, "error_clip", error_clip, n, positive=True, allow_inf=True
+            ),
         }
         if self._update_rule == "backprop":
             parameters["learning_rate"] = as_vector(
@@ -290,6 +300,7 @@ class BackpropCompensator(ParameterizedSystem):
             p.leakage_float = float(p.leakage[0])
         p.zeros = np.zeros(self._n)
         p.weight_bound_value = float(p.weight_bound[0])
+        p.error_clip_float = float(p.error_clip[0])
         p.frozen = bool(p.learning_frozen[0] > 0.5)
         p.estimating = bool(p.estimate_plant_sign[0] > 0.5)
 
@@ -366,7 +377,8 @@ class BackpropCompensator(ParameterizedSystem):
             if self._update_rule == "backprop":
                 # neural_net.backprop_increment with the constants folded: δ_o of eq. (28)
                 # times α is rate_slope e ĝ o(1 − o), rate_slope = α (2)λ.
-                delta_out = p.rate_slope * fw.e * plant_sign * fw.o * (1.0 - fw.o)
+                e_learn = np.clip(fw.e, -p.error_clip, p.error_clip)
+                delta_out = p.rate_slope * e_learn * plant_sign * fw.o * (1.0 - fw.o)
                 increment = nn.layer_increments(fw.weights, fw.x_aug, fw.h, delta_out)
             else:
                 s = (fw.e - e_prev) / self._time_step + p.sliding_gain * fw.e
@@ -462,7 +474,8 @@ class BackpropCompensator(ParameterizedSystem):
             w = fw.weights
             if self._update_rule == "backprop":
                 # δ_o of eq. (28) with α folded in, as in neural_net.backprop_increment.
-                delta_out = p.rate_slope_float * fw.e * plant_sign * fw.o * (1.0 - fw.o)
+                e_learn = min(max(fw.e, -p.error_clip_float), p.error_clip_float)
+                delta_out = p.rate_slope_float * e_learn * plant_sign * fw.o * (1.0 - fw.o)
                 increment = nn.layer_increments_one(w, fw.x_aug, fw.h, delta_out)
                 learned = list(map(operator.add, w, increment))
             else:

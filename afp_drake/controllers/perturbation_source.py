@@ -26,7 +26,13 @@ class PerturbationSource(ParameterizedSystem):
         f(t) = A sin(ω t)          form "sin"
 
     for t ≥ t_on, and 0 before. ω = 0.2 rad/s, t_on = 0.5 s (paper). The output depends on
-    time only; there is no state.
+    time (and the optional `enabled` input) only; there is no state.
+
+    Input ports:
+        enabled (1, optional): the force acts while > 0.5; unconnected means always. The
+            paper's wrench acts "at the contact point": the AFP diagram connects the
+            contact state, so that in free motion the F/T sensor does not read the
+            disturbance as contact.
 
     Output ports:
         applied_spatial_force (abstract, list[ExternallyAppliedSpatialForce]): one entry on
@@ -77,7 +83,12 @@ class PerturbationSource(ParameterizedSystem):
         self._scratch_force = ExternallyAppliedSpatialForce()
         self._scratch_force.body_index = self._body_index
         self._scratch_force.p_BoBq_B = self._p_BoBq_B
-        time_and_parameters = {self.time_ticket(), self.all_parameters_ticket()}
+        self._enabled = self.DeclareVectorInputPort("enabled", 1)
+        time_and_parameters = {
+            self.time_ticket(),
+            self.all_parameters_ticket(),
+            self.input_port_ticket(self._enabled.get_index()),
+        }
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: Value[list[ExternallyAppliedSpatialForce]]([]),
@@ -111,6 +122,8 @@ class PerturbationSource(ParameterizedSystem):
 
     def _force_W(self, context: Context) -> np.ndarray:
         p = self._params(context)
+        if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5:
+            return self._zero
         return self._magnitude(p, context.get_time()) * p.direction_W
 
     def _calc_f_pert_W(self, context: Context, output) -> None:

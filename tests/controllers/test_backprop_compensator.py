@@ -134,6 +134,31 @@ def test_one_update_is_the_backprop_increment(n, activation):
 
 
 @pytest.mark.parametrize("n", [1, 2])
+def test_error_clip_bounds_the_learning_signal_only(n):
+    """With error_clip c, a step under a large error is the step at e = ±c; the forward
+    pass (whose input vector holds the true e) is unchanged."""
+    clip = 0.05
+    dut = make(n, learning_rate=0.3, error_clip=clip)
+    h = Harness(dut, learning_enabled=1.0)
+    weights = random_weights(n, seed=4)
+    dut.set_weights(h.context, weights)
+    x_d, x, u_c = np.linspace(0.4, 0.6, n), np.linspace(-0.3, -0.2, n), np.linspace(-1, 1, n)
+    h.set_inputs(x_d, x, u_c)
+    raw = np.column_stack([x_d, x_d, x, x, u_c, u_c, u_c, u_c, x_d - x])
+    x_aug = nn.augment(raw * SCALE)
+    gain = np.full(n, 2.5)
+    hidden, o, tau = nn.forward(weights, x_aug, gain, "bipolar")
+    assert_allclose(h.out("tau_nn"), tau, rtol=1e-13)
+    e_clipped = np.clip(x_d - x, -clip, clip)
+    assert (np.abs(x_d - x) > clip).all(), "the test needs errors over the clip"
+    expected = weights + nn.backprop_increment(
+        weights, x_aug, hidden, o, e_clipped, np.ones(n), gain, np.full(n, 0.3), "bipolar"
+    )
+    h.step()
+    assert_allclose(dut.get_weights(h.context), expected, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [1, 2])
 @pytest.mark.parametrize("learning_enabled, frozen", [(0.0, False), (1.0, True), (None, True)])
 def test_learning_is_gated_and_can_be_frozen(n, learning_enabled, frozen):
     dut = make(n, learning_frozen=frozen)

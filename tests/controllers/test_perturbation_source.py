@@ -91,3 +91,17 @@ def test_bad_arguments_raise_one_clear_error(kwargs, name):
     kwargs = {"amplitude": 1.0, "body_index": 1, **kwargs}
     with pytest.raises(AfpInputError, match=f"PerturbationSource: {name}"):
         PerturbationSource(**kwargs)
+
+
+def test_enabled_input_gates_the_force():
+    dut = PerturbationSource(5.0, body_index=1)
+    context = dut.CreateDefaultContext()
+    context.SetTime(2.0)
+    on = dut.GetOutputPort("f_pert_W").Eval(context).copy()
+    assert np.linalg.norm(on) > 0
+    dut.GetInputPort("enabled").FixValue(context, [0.0])
+    np.testing.assert_allclose(dut.GetOutputPort("f_pert_W").Eval(context), 0.0)
+    forces = dut.GetOutputPort("applied_spatial_force").Eval(context)
+    np.testing.assert_allclose(forces[0].F_Bq_W.translational(), 0.0)
+    dut.GetInputPort("enabled").FixValue(context, [1.0])
+    np.testing.assert_allclose(dut.GetOutputPort("f_pert_W").Eval(context), on)
