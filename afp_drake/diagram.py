@@ -377,6 +377,8 @@ def build_afp_diagram(
         ContactVisualizer.AddToBuilder(
             builder, plant, meshcat, ContactVisualizerParams(newtons_per_meter=100.0)
         )
+        # Frame the arm and the part: from the front-left, above the blade.
+        meshcat.SetCameraPose(np.array([1.0, 0.75, 0.65]), np.array([0.30, 0.0, 0.30]))
         for k, path in enumerate(traj.reference.course_segments()):
             pts = path.path.points_W.T
             meshcat.SetLine(
