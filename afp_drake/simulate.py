@@ -40,6 +40,7 @@ class RunResult:
     handles: AfpHandles | None = None
     out_dir: Path | None = None
     files: dict[str, str] = field(default_factory=dict)
+    error: BaseException | None = None
 
 
 class _Progress:
@@ -109,6 +110,107 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
     return out
 
 
+class AfpSimulation:
+    """A built AFP diagram with its Simulator, to run, change gains and run again.
+
+        sim = AfpSimulation(preset("II", 3, "pid-nn"))
+        first = sim.run(5.0)
+        sim.set_parameter("joint_pid", "kp", [90, 90, 50, 50, 50, 50])  # no rebuild
+        second = sim.run(5.0)          # from the initial state again, same diagram
+
+    Parameters set in the Context (gains, learning rates) survive `reset`; state (robot,
+    integrators, NN weights, delayed signals) and time go back to the start.
+    """
+
+    def __init__(self, config: SimulationConfig, meshcat=None):
+        t0 = time.perf_counter()
+        self.config = config
+        self.diagram, self.handles = build_afp_diagram(config, meshcat=meshcat)
+        self.build_time_s = time.perf_counter() - t0
+        self.simulator = Simulator(self.diagram)
+        if config.realtime_rate > 0:
+            self.simulator.set_target_realtime_rate(config.realtime_rate)
+        self.context = self.simulator.get_mutable_context()
+        self._default_state = self.diagram.CreateDefaultContext()
+        self.reset()
+
+    @property
+    def end_time(self) -> float:
+        """The reference's end, or the configured duration if shorter."""
+        end = self.handles.end_time
+        if self.config.scenario.duration > 0:
+            end = min(end, self.config.scenario.duration)
+        return end
+
+    def system(self, name: str):
+        return self.handles.systems[name]
+
+    def set_parameter(self, system: str, name: str, value) -> None:
+        """A numeric parameter of a controller block, in this simulation's Context."""
+        self.system(system).set_parameter(self.context, name, value)
+
+    def get_parameter(self, system: str, name: str):
+        return self.system(system).get_parameter(self.context, name)
+
+    def reset(self) -> None:
+        """Time, state and logs back to the start; parameters are kept."""
+        self.context.SetTime(0.0)
+        self.context.SetDiscreteState(self._default_state.get_discrete_state())
+        abstract = self._default_state.get_abstract_state()
+        for i in range(abstract.size()):
+            self.context.get_mutable_abstract_state(i).SetFrom(abstract.get_value(i))
+        set_initial_state(self.diagram, self.context, self.handles)
+        for logger in self.handles.loggers.values():
+            logger.FindMutableLog(self.context).Clear()
+        self.simulator.Initialize()
+
+    def run(
+        self, duration: float | None = None, progress: bool = False, replay: bool = False
+    ) -> RunResult:
+        """Runs from the current state for `duration` s (default: to the end); a failure
+        part-way keeps what was logged (in the summary's "error") and is raised again."""
+        end = self.end_time if duration is None else self.context.get_time() + duration
+        visualizer = self.handles.visualizer
+        if visualizer is not None and replay:
+            visualizer.StartRecording(set_transforms_while_recording=False)
+        bar = _Progress(end, progress)
+        error: BaseException | None = None
+        t_wall = time.perf_counter()
+        t_start = self.context.get_time()
+        try:
+            t = t_start
+            while t < end - 1e-12:
+                t = min(t + 0.25, end)
+                self.simulator.AdvanceTo(t)
+                bar.update(t)
+        except (Exception, KeyboardInterrupt) as e:  # keep what was logged, then re-raise
+            error = e
+        wall = time.perf_counter() - t_wall
+        bar.close()
+        if visualizer is not None and replay:
+            visualizer.StopRecording()
+            visualizer.PublishRecording()
+        log = collect_log(self.handles, self.context)
+        summary = summarize_log(log, self.handles) if len(log["t"]) > 1 else {}
+        simulated = self.context.get_time() - t_start
+        c = self.config
+        summary.update(
+            scenario=c.scenario.name,
+            test=c.scenario.test,
+            controller=c.controller.type,
+            sim_time_s=self.context.get_time(),
+            wall_time_s=wall,
+            realtime_factor=simulated / wall if wall > 0 else float("nan"),
+            build_time_s=self.build_time_s,
+            completed=error is None,
+        )
+        result = RunResult(summary=summary, log=log, handles=self.handles)
+        if error is not None:
+            summary["error"] = f"{type(error).__name__}: {error}"
+            result.error = error
+        return result
+
+
 def run_simulation(
     config: SimulationConfig,
     out_dir: str | Path | None = None,
@@ -125,53 +227,12 @@ def run_simulation(
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    t_build = time.perf_counter()
-    diagram, handles = build_afp_diagram(config, meshcat=meshcat)
-    build_s = time.perf_counter() - t_build
+    sim = AfpSimulation(config, meshcat=meshcat)
     if out is not None:
         save_config(config, out / "config.yaml")
-    end = handles.end_time
-    if config.scenario.duration > 0:
-        end = min(end, config.scenario.duration)
-    simulator = Simulator(diagram)
-    if config.realtime_rate > 0:
-        simulator.set_target_realtime_rate(config.realtime_rate)
-    context = simulator.get_mutable_context()
-    set_initial_state(diagram, context, handles)
-    if handles.visualizer is not None and replay:
-        handles.visualizer.StartRecording(set_transforms_while_recording=False)
-    bar = _Progress(end, progress)
-    error: BaseException | None = None
-    t_wall = time.perf_counter()
-    try:
-        simulator.Initialize()
-        t = 0.0
-        chunk = 0.25
-        while t < end - 1e-12:
-            t = min(t + chunk, end)
-            simulator.AdvanceTo(t)
-            bar.update(t)
-    except (Exception, KeyboardInterrupt) as e:  # keep what was logged, then re-raise
-        error = e
-    wall = time.perf_counter() - t_wall
-    bar.close()
-    sim_time = context.get_time()
-
-    log = collect_log(handles, context)
-    summary = summarize_log(log, handles) if len(log["t"]) > 1 else {}
-    summary.update(
-        scenario=config.scenario.name,
-        test=config.scenario.test,
-        controller=config.controller.type,
-        sim_time_s=sim_time,
-        wall_time_s=wall,
-        realtime_factor=sim_time / wall if wall > 0 else float("nan"),
-        build_time_s=build_s,
-        completed=error is None,
-    )
-    if error is not None:
-        summary["error"] = f"{type(error).__name__}: {error}"
-    result = RunResult(summary=summary, log=log, handles=handles, out_dir=out)
+    result = sim.run(progress=progress, replay=replay)
+    result.out_dir = out
+    log, summary, handles = result.log, result.summary, sim.handles
     if out is not None:
         np.savez_compressed(out / "log.npz", **log)
         result.files["log"] = str(out / "log.npz")
@@ -180,15 +241,13 @@ def run_simulation(
 
             result.files["figures"] = str(run_figures(log, handles, out / "figures"))
         if handles.visualizer is not None and replay:
-            handles.visualizer.StopRecording()
-            handles.visualizer.PublishRecording()
             html = out / "replay.html"
             html.write_text(meshcat.StaticHtml())
             result.files["replay"] = str(html)
         (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
         result.files["summary"] = str(out / "summary.json")
-    if error is not None:
-        raise error
+    if result.error is not None:
+        raise result.error
     return result
 
 

@@ -156,3 +156,20 @@ def test_scenario_ii_test3_pid_nn_beats_pid(scenario_ii):
     ratio = scenario_ii[3, "pid-nn"]["rmse_xyz_m"] / scenario_ii[3, "pid"]["rmse_xyz_m"]
     assert ratio < 0.5
     assert np.isfinite(ratio)
+
+
+def test_gains_change_in_the_context_without_rebuild_and_reset_repeats_a_run():
+    from afp_drake.simulate import AfpSimulation
+
+    sim = AfpSimulation(short_scenario("pid-nn", 1.0))
+    diagram = sim.diagram
+    first = sim.run(1.0).summary["rmse_xyz_all_m"]
+    sim.reset()
+    again = sim.run(1.0).summary["rmse_xyz_all_m"]
+    assert again == first, "reset restores time, state, NN weights and logs"
+    sim.set_parameter("joint_pid", "kp", [140.0, 140.0, 80.0, 80.0, 80.0, 80.0])
+    sim.reset()
+    stiffer = sim.run(1.0).summary["rmse_xyz_all_m"]
+    assert sim.diagram is diagram
+    assert stiffer != first
+    np.testing.assert_allclose(sim.get_parameter("joint_pid", "kp"), [140, 140, 80, 80, 80, 80])
