@@ -15,11 +15,12 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/afp-drake press
+	$(BIN)/afp-drake simulate --out results/demo
 
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
+	AFP_QUICK=1 $(BIN)/python -m pytest -q -p no:cacheprovider --nbmake notebooks
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow

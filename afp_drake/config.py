@@ -152,6 +152,9 @@ class ScenarioConfig:
     duration: float = 0.0
     #: Hold q_d at the start this long (s) before the courses.
     hold_at_start: float = 0.0
+    #: Trim this much (m) off both ends of every course: the planner's courses run to the
+    #: part's edges (the blade's trailing edge), where the Ø50 mm roller would hang over.
+    course_end_margin: float = 0.010
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
 
 
@@ -234,6 +237,10 @@ def validate_config(config: SimulationConfig) -> None:
         _vector("scenario.initial_position", s.initial_position, 3)
     if s.approach not in ("paper", "planned"):
         raise AfpInputError(f"scenario.approach = {s.approach!r}; use 'paper' or 'planned'")
+    if not (np.isfinite(s.course_end_margin) and 0 <= s.course_end_margin < 0.1):
+        raise AfpInputError(
+            f"scenario.course_end_margin = {s.course_end_margin!r} must be in [0, 0.1) m"
+        )
     if not (np.isfinite(s.duration) and s.duration >= 0):
         raise AfpInputError(f"scenario.duration = {s.duration!r} must be ≥ 0 s")
     p = s.perturbation

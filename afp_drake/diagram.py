@@ -94,8 +94,9 @@ def scenario_paths(config: SimulationConfig) -> list[CoursePath]:
     """The scenario's courses on the part, in world, as continuous paths."""
     part = config.cell.part
     courses = scenario_courses(part.placement, stl=part_stl_path(part))
+    margin = config.scenario.course_end_margin
     return [
-        CoursePath(courses[label].positions, courses[label].normals, label)
+        CoursePath(courses[label].positions, courses[label].normals, label).trimmed(margin)
         for label in config.scenario.courses
     ]
 

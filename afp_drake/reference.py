@@ -85,6 +85,21 @@ class CoursePath:
     def reversed(self) -> CoursePath:
         return CoursePath(self.points_W[::-1], self.normals_W[::-1], self.name)
 
+    def trimmed(self, margin: float) -> CoursePath:
+        """The course without `margin` (m) at each end (the roller, Ø50 × 30 mm, cannot lay
+        tow right up to a part edge without hanging over it)."""
+        if margin <= 0:
+            return self
+        if 2 * margin >= self.length:
+            raise AfpInputError(
+                f"course {self.name}: {self.length * 1e3:.1f} mm long, too short to trim "
+                f"{margin * 1e3:.1f} mm off each end"
+            )
+        inner = self.s_knots[(self.s_knots > margin) & (self.s_knots < self.length - margin)]
+        s = np.concatenate([[margin], inner, [self.length - margin]])
+        p, n, _ = self.at(s)
+        return CoursePath(p, n, self.name)
+
     def at(self, s: np.ndarray | float):
         """(p, n, t) at arc length s: position, unit outward normal, unit feed tangent."""
         s = np.clip(s, 0.0, self.length)

@@ -166,3 +166,15 @@ def test_vectorised_samples_equal_the_poses(planned):
             assert_allclose(p[k], X.translation(), atol=1e-12)
             assert_allclose(R[k], X.rotation().matrix(), atol=1e-9)
             assert_allclose(contact[k], seg.contact_point(float(t)), atol=1e-12)
+
+
+def test_trimmed_course_keeps_the_curve_and_drops_the_ends():
+    path = cylinder_course(0.0)
+    dut = path.trimmed(0.01)
+    assert dut.length == pytest.approx(path.length - 0.02, abs=1e-6)
+    for s in np.linspace(0, dut.length, 9):
+        p, n, _ = dut.at(s)
+        assert np.hypot(p[0] - AXIS_X, p[2] - AXIS_Z) == pytest.approx(R_CYL, abs=1e-6)
+        assert_allclose(n, cylinder_normal(p), atol=1e-5)
+    with pytest.raises(AfpInputError, match="too short"):
+        path.trimmed(path.length)
