@@ -13,6 +13,7 @@ accurate (issue bar: ≤ 400 µs in contact, force within 1 % of the reference).
 from __future__ import annotations
 
 import argparse
+import copy
 import statistics
 import sys
 import tempfile
@@ -24,10 +25,18 @@ from pydrake.systems.analysis import Simulator
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from afp_drake import DATA_DIR  # noqa: E402
-from afp_drake.cell import CellConfig, PartConfig, RollerConfig  # noqa: E402
+from afp_drake.cell import (  # noqa: E402
+    CellConfig,
+    PartConfig,
+    RollerConfig,
+    part_stl_path,  # noqa: E402
+)
 from afp_drake.cell_demo import build_press_demo, contact_force_W, make_plate_stl  # noqa: E402
-from afp_drake.workpiece import PartPlacement  # noqa: E402
+from afp_drake.config import preset  # noqa: E402
+from afp_drake.workpiece import (
+    PartPlacement,  # noqa: E402
+    scenario_courses,  # noqa: E402
+)
 
 
 def time_steps(demo, settle=0.5, window=1.0, repeats=3):
@@ -62,13 +71,17 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp())
     plate = make_plate_stl(tmp / "plate.stl")
     plate_part = PartConfig(stl=plate, placement=PartPlacement(p_WP=[0.45, 0, 0.2]))
-    cases = [("plate", plate_part, [0.45, 0, 0.2], [0, 0, 1])]
-    blade = DATA_DIR / "blade_section.stl"
-    if blade.exists():
-        from afp_drake.cell_demo import blade_press_point
-
-        part, p, n = blade_press_point(blade)
-        cases.append(("blade", part, p, n))
+    cases = [("plate", plate_part, [0.45, 0, 0.2], [0, 0, 1], [-1, 0, 0])]
+    # The bundled blade at the scenarios' placement, pressed at the middle of T1, with the
+    # contact mesh the simulations use (decimated) and, for comparison, the full mesh.
+    sim_part = preset("II", 1, "pid-nn").cell.part
+    course = scenario_courses(sim_part.placement, stl=part_stl_path(sim_part))["T1"]
+    k = len(course.positions) // 2
+    p_mid, n_mid, t_mid = course.positions[k], course.normals[k], course.tangents[k]
+    cases.append((f"blade {sim_part.collision_faces // 1000}k", sim_part, p_mid, n_mid, t_mid))
+    full = copy.deepcopy(sim_part)
+    full.collision_faces = 0
+    cases.append(("blade 65k", full, p_mid, n_mid, t_mid))
 
     print("plant step cost, 1 ms discrete step, median of 3 (µs/step, realtime factor)")
     alone = build_press_demo(
@@ -78,12 +91,12 @@ def main() -> None:
     print(f"  arm + head, no part (free air):          {us:7.1f} µs  RTF {1e3 / us:5.2f}")
     hints = [0.010, 0.008, 0.006] if args.quick else [0.015, 0.012, 0.010, 0.008, 0.006, 0.004]
     approximations = ["lagged"] if args.quick else ["lagged", "sap", "similar"]
-    for name, part, p, n in cases:
+    for name, part, p, n, t_feed in cases:
         ref = build_press_demo(
             part,
             p,
             n,
-            [-1, 0, 0],
+            t_feed,
             10.0,
             cell_config=CellConfig(roller=RollerConfig(resolution_hint=0.002)),
             with_sensor=False,
@@ -96,7 +109,7 @@ def main() -> None:
                     part,
                     p,
                     n,
-                    [-1, 0, 0],
+                    t_feed,
                     10.0,
                     cell_config=CellConfig(
                         roller=RollerConfig(resolution_hint=hint),
