@@ -42,6 +42,8 @@ PAPER_INITIAL_POSITION = {"I": [0.40, 0.20, 0.32], "II": [0.40, 0.10, 0.45]}
 PAPER_INITIAL_OFFSET = {"I": [0.0, 0.0, 0.004357], "II": [0.0, -0.10, 0.134357]}
 #: The paper's initial position errors, m (reported against ours).
 PAPER_INITIAL_ERROR = {"I": 0.004357, "II": 0.167486}
+#: The position nets' input scales: the generic joint scales with e(t) at 3000 /rad.
+POSITION_INPUT_SCALE = tuple(float(x) for x in JOINT_INPUT_SCALE[:8]) + (3000.0,)
 #: The bundled blade, relative to the project root (so config.yaml is portable).
 BLADE_STL_REL = "data/blade_section.stl"
 #: Contact mesh of the bundled blade (see mesh_io.decimated and benchmarks/contact_step.py).
@@ -60,30 +62,47 @@ class PidConfig:
 
 @dataclass
 class ForcePiConfig:
-    """Force PI (SPEC §3). In task mode one channel: a force along the normal (N per N);
-    in joint mode one gain per joint (N·m per N, the paper's diag(90, 90, 60, 60, 60, 60)
-    and 0.2)."""
+    """Force PI (SPEC §3). In task mode (the default) one channel: a force along the
+    normal, N per N. The paper's diag(90, 90, 60, 60, 60, 60) are N·m per N on joints
+    (joint mode); as a force-to-force gain 90 rings the compliant contact (the loop
+    closes at ~900 rad/s through a 1 ms sample). K_pf = 4 and the paper's K_if = 0.2
+    settle the normal force without overshoot on this roller (a sweep of 1, 2, 4 gave
+    force RMSE 5.7, 4.5, 3.4 % in Scenario II Test 1)."""
 
-    kp: list[float] = field(default_factory=lambda: [1.0])
+    kp: list[float] = field(default_factory=lambda: [4.0])
     ki: list[float] = field(default_factory=lambda: [0.2])
     integral_limit: float = 100.0  # N·s
 
 
 @dataclass
 class NnConfig:
-    """One BackpropCompensator (SPEC §3): λ (output_gain), α or β (learning_rate)."""
+    """One BackpropCompensator (SPEC §3): λ (output_gain), α or β (learning_rate).
+
+    Defaults are the position nets' (the force net's are in ControllerConfig). Why they
+    differ from the paper's α = β = 0.5 (measured on this plant, see README):
+    * the backprop step acts like an integral gain ≈ 0.44·α·λ²/t_s: at α = 0.5, λ = 10 that
+      is ~22,000 N·m/(rad·s), and with the paper's PID gains and the LWA 4P's reflected
+      rotor inertias the loop chatters at ±10 N·m and the nets saturate, where
+      o(1 − o) → 0 and they never unlearn. α = 0.01 (J1-J4) and 0.05 (J5, J6) keep the
+      loop damped;
+    * the error input e(t) is scaled by 3000 /rad (1 mrad → 3), so the hidden layer sees
+      the small in-contact errors; with the 0.1 rad of the generic scale the nets barely
+      react to them (a sweep of 10, 100, 300, 1000, 3000 gave contact RMSE 1.9, 1.4,
+      0.89, 0.58, 0.46 mm in Scenario II Test 1);
+    * error_clip bounds the learning speed under the 0.17 m initial error.
+    """
 
     output_gain: list[float] = field(default_factory=lambda: [10.0] * 4 + [5.0] * 2)
-    learning_rate: list[float] = field(default_factory=lambda: [0.002] * 4 + [0.01] * 2)
+    learning_rate: list[float] = field(default_factory=lambda: [0.01] * 4 + [0.05] * 2)
     activation: str = "bipolar"
     update_rule: str = "backprop"
-    input_scale: list[float] = field(default_factory=lambda: list(JOINT_INPUT_SCALE))
+    input_scale: list[float] = field(default_factory=lambda: list(POSITION_INPUT_SCALE))
     estimate_plant_sign: bool = False
     weight_bound: float = 100.0
     seed: int = 0
     #: |e| the learning step uses is clipped here (units of e; 0 means no clip: the
     #: paper's law). See BackpropCompensator.
-    error_clip: list[float] = field(default_factory=list)
+    error_clip: list[float] = field(default_factory=lambda: [0.01] * 6)
 
 
 @dataclass
@@ -115,7 +134,10 @@ class ControllerConfig:
     nn_position: NnConfig = field(default_factory=NnConfig)
     nn_force: NnConfig = field(
         default_factory=lambda: NnConfig(
-            output_gain=[10.0], learning_rate=[0.001], input_scale=list(FORCE_INPUT_SCALE)
+            output_gain=[10.0],
+            learning_rate=[0.005],
+            input_scale=[float(x) for x in FORCE_INPUT_SCALE],
+            error_clip=[2.0],
         )
     )
 
