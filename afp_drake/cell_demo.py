@@ -20,7 +20,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import trimesh
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
@@ -33,6 +32,7 @@ from afp_drake.cell import CellConfig, CellHandles, PartConfig, add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor
 from afp_drake.kinematics import R_WC_from_normal_tangent, solve_tool_pose
+from afp_drake.press_rig import make_plate
 from afp_drake.workpiece import PartPlacement
 
 #: An elbow-up, tool-down configuration: the seed for pressing near (0.45, 0, 0.2).
@@ -46,14 +46,6 @@ class PressDemo:
     sensor: ForceTorqueSensor | None
     q_star: np.ndarray
     press_force: float
-
-
-def make_plate_stl(path, size=(0.30, 0.30, 0.02)) -> str:
-    """A flat plate with its top face at z = 0 of its own frame (for tests and demos)."""
-    plate = trimesh.creation.box(size)
-    plate.apply_translation([0.0, 0.0, -size[2] / 2])
-    plate.export(path)
-    return str(path)
 
 
 def build_press_demo(
@@ -159,7 +151,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         cache = PROJECT_ROOT / "cache"
         cache.mkdir(exist_ok=True)
         part = PartConfig(
-            stl=make_plate_stl(cache / "plate.stl"), placement=PartPlacement(p_WP=[0.45, 0, 0.2])
+            stl=str(make_plate(cache / "plate.stl")), placement=PartPlacement(p_WP=[0.45, 0, 0.2])
         )
         p_WQ, n_W = np.array([0.45, 0.0, 0.2]), np.array([0.0, 0.0, 1.0])
     demo = build_press_demo(part, p_WQ, n_W, np.array([-1.0, 0.0, 0.0]), args.force)

@@ -31,8 +31,9 @@ from afp_drake.cell import (  # noqa: E402
     RollerConfig,
     part_stl_path,  # noqa: E402
 )
-from afp_drake.cell_demo import build_press_demo, contact_force_W, make_plate_stl  # noqa: E402
+from afp_drake.cell_demo import build_press_demo, contact_force_W  # noqa: E402
 from afp_drake.config import preset  # noqa: E402
+from afp_drake.press_rig import make_plate  # noqa: E402
 from afp_drake.workpiece import (
     PartPlacement,  # noqa: E402
     scenario_courses,  # noqa: E402
@@ -69,7 +70,7 @@ def main() -> None:
     args = parser.parse_args()
 
     tmp = Path(tempfile.mkdtemp())
-    plate = make_plate_stl(tmp / "plate.stl")
+    plate = str(make_plate(tmp / "plate.stl"))
     plate_part = PartConfig(stl=plate, placement=PartPlacement(p_WP=[0.45, 0, 0.2]))
     cases = [("plate", plate_part, [0.45, 0, 0.2], [0, 0, 1], [-1, 0, 0])]
     # The bundled blade at the scenarios' placement, pressed at the middle of T1, with the
