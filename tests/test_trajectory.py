@@ -178,3 +178,21 @@ def test_trimmed_course_keeps_the_curve_and_drops_the_ends():
         assert_allclose(n, cylinder_normal(p), atol=1e-5)
     with pytest.raises(AfpInputError, match="too short"):
         path.trimmed(path.length)
+
+
+def test_default_blade_placement_reaches_all_six_courses():
+    """The reach check of the scenario placement: T1-T6 with approach, transfers and
+    retracts, tool normal to the surface, within the joint limits' margin."""
+    from afp_drake.config import preset
+    from afp_drake.diagram import scenario_paths
+
+    config = preset("I", 1, "pid-nn")
+    cell = add_afp_cell(DiagramBuilder(), config.cell)
+    paths = scenario_paths(config)
+    assert [p.name for p in paths] == ["T1", "T2", "T3", "T4", "T5", "T6"]
+    traj = plan_afp_trajectory(cell, paths, None, config.trajectory)
+    assert len(traj.reference.course_segments()) == 6
+    margin = config.trajectory.joint_margin
+    Q = traj.knot_q
+    assert (Q >= cell.plant.GetPositionLowerLimits()[:, None] + margin - 1e-6).all()
+    assert (Q <= cell.plant.GetPositionUpperLimits()[:, None] - margin + 1e-6).all()
