@@ -97,6 +97,7 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
     first = np.flatnonzero(on & contact)
     phase = _contact_phase(on, contact)
     err = np.linalg.norm(s.p_contact - s.p_desired, axis=1)
+    end_of_courses = int(np.flatnonzero(on)[-1]) + 1 if on.any() else n
     f_err = s.f_normal - s.f_desired
     phi = deviation_angle_deg(s.tool_axis, s.normal)
     finite = all(
@@ -110,7 +111,14 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
         "force_mean_n": float(np.mean(s.f_normal[phase])) if phase.any() else np.nan,
         "force_overshoot_n": float(np.max(f_err[phase])) if phase.any() else np.nan,
         "phi_rms_deg": float(np.sqrt(np.mean((phi[phase] - 90.0) ** 2))) if phase.any() else np.nan,
-        "settling_time_s": settling_time(s.t, err, max(settle_fraction * err[0], settle_floor)),
+        # Until the end of the courses: the final retract leaves the path on purpose.
+        "settling_time_s": settling_time(
+            s.t[:end_of_courses],
+            err[:end_of_courses],
+            max(settle_fraction * err[0], settle_floor),
+        )
+        if n
+        else np.nan,
         "torque_saturation_steps": int(np.count_nonzero(np.asarray(s.saturated) > 0)),
         # in the contact phase, each time contact is lost
         "contact_losses": count_rising(phase & ~contact),

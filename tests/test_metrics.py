@@ -1,0 +1,88 @@
+"""Metrics of a run (SPEC §6) on signals with known answers."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from afp_drake.metrics import (
+    RunSignals,
+    count_rising,
+    deviation_angle_deg,
+    rmse_axis,
+    rmse_xyz,
+    settling_time,
+    summarize,
+)
+
+
+def test_rmse_is_paper_eq_60():
+    p_d = np.zeros((4, 3))
+    p = np.array([[1.0, 0, 0], [0, 2.0, 0], [0, 0, 2.0], [1.0, 1.0, 1.0]])
+    # sqrt((1 + 4 + 4 + 3) / 4)
+    assert rmse_xyz(p, p_d) == pytest.approx(np.sqrt(3.0))
+    assert_allclose(rmse_axis(p, p_d), np.sqrt([2 / 4, 5 / 4, 5 / 4]))
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 1.0, 10.0, 45.0])
+def test_deviation_angle_is_90_for_a_normal_tool(tilt_deg):
+    n = np.array([[0.0, 0.0, 1.0]])
+    a = np.radians(tilt_deg)
+    tool_axis = np.array([[np.sin(a), 0.0, -np.cos(a)]])  # into the part, tilted
+    assert deviation_angle_deg(tool_axis, n)[0] == pytest.approx(90.0 - tilt_deg)
+
+
+def test_settling_time_and_rising_edges():
+    t = np.arange(0, 1.0, 0.01)
+    err = np.exp(-t / 0.1)
+    # e^{-t/0.1} ≤ 0.02 from t = 0.1 ln 50 = 0.391 s on
+    assert settling_time(t, err, 0.02) == pytest.approx(0.40, abs=0.011)
+    assert np.isnan(settling_time(t, np.ones_like(t), 0.5))
+    assert count_rising(np.array([0, 1, 1, 0, 1, 0, 0, 1], dtype=bool)) == 3
+
+
+def make_signals(n=1000, dt=1e-3):
+    t = np.arange(n) * dt
+    on = t >= 0.2  # course from 0.2 s
+    contact = t >= 0.3  # touching from 0.3 s
+    p_d = np.c_[t, np.zeros(n), np.zeros(n)]
+    p = p_d + np.where(contact, 1e-3, 5e-3)[:, None] * np.array([0.0, 1.0, 0.0])
+    f = np.where(contact, 10.5, 0.0)
+    axis = np.tile([0.0, 0.0, -1.0], (n, 1))
+    normal = np.tile([0.0, 0.0, 1.0], (n, 1))
+    return RunSignals(
+        t=t,
+        p_contact=p,
+        p_desired=p_d,
+        on_course=on,
+        in_contact=contact,
+        f_normal=f,
+        f_desired=10.0,
+        tool_axis=axis,
+        normal=normal,
+        saturated=np.zeros(n),
+        nn_diverged=np.zeros(n, dtype=bool),
+        course_index=np.zeros(n),
+        course_names=["T1"],
+    )
+
+
+def test_summary_uses_the_contact_phase_for_the_headline():
+    s = summarize(make_signals())
+    assert s["rmse_xyz_m"] == pytest.approx(1e-3)  # only from first contact on
+    whole = np.sqrt((300 * 25e-6 + 700 * 1e-6) / 1000)
+    assert s["rmse_xyz_all_m"] == pytest.approx(whole)
+    assert s["force_rmse_n"] == pytest.approx(0.5)
+    assert s["force_rmse_pct"] == pytest.approx(5.0)
+    assert s["phi_rms_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert s["first_contact_s"] == pytest.approx(0.3)
+    assert s["contact_losses"] == 0
+    assert s["per_course"][0]["rmse_xyz_m"] == pytest.approx(1e-3)
+
+
+def test_contact_losses_count_each_lift_off_in_the_contact_phase():
+    sig = make_signals()
+    contact = sig.in_contact.copy()
+    contact[500:520] = False
+    contact[700:705] = False
+    sig.in_contact = contact
+    assert summarize(sig)["contact_losses"] == 2
