@@ -46,7 +46,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
     ax.set_title(label)
-    ax.legend()
+    ax.legend(loc="upper right")
     _save(fig, out / "path_3d.png")
 
     # Per-axis tracking and error (Figures 11, 17, 20, 23).
@@ -57,7 +57,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
         axes[i, 0].set_ylabel(f"{name} (mm)")
         axes[i, 1].plot(t, (p[:, i] - p_d[:, i]) * 1e3, "b-")
         axes[i, 1].set_ylabel(f"error {name} (mm)")
-    axes[0, 0].legend()
+    axes[0, 0].legend(loc="upper right")
     axes[0, 0].set_title("contact point")
     axes[0, 1].set_title("tracking error")
     for a in axes[-1]:
@@ -76,7 +76,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
     axes[0].set_ylabel("q (rad), q_d dotted")
     axes[1].set_ylabel("q_d − q (°)")
     axes[1].set_xlabel("time (s)")
-    axes[0].legend(ncol=6, fontsize=8)
+    axes[0].legend(ncol=6, fontsize=8, loc="upper right")
     _save(fig, out / "joints.png")
 
     # Tool speed (Figure 13).
@@ -88,7 +88,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
     ax.set_ylim(0, max(5 * handles.config.trajectory.feed_rate * 1e3, 1))
     ax.set_xlabel("time (s)")
     ax.set_ylabel("speed (mm/s)")
-    ax.legend()
+    ax.legend(loc="upper right")
     _save(fig, out / "tool_speed.png")
 
     # φ and force (Figures 14, 18, 21, 24).
@@ -105,7 +105,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
     axes[1].set_xlabel("time (s)")
     axes[1].set_ylabel("force (N)")
     axes[1].set_ylim(-2, 3 * f_d)
-    axes[1].legend()
+    axes[1].legend(loc="upper right")
     fig.suptitle(label)
     _save(fig, out / "phi_force.png")
 
@@ -115,7 +115,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
         ax.plot(t, log["tau"][:, j], lw=0.8, label=f"τ{j + 1}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("τ (N·m)")
-    ax.legend(ncol=6, fontsize=8)
+    ax.legend(ncol=6, fontsize=8, loc="upper right")
     _save(fig, out / "torques.png")
 
     if "nn_position_weight_norm" in log:
@@ -157,6 +157,6 @@ def rmse_bars(rows: list[dict], path: str | Path) -> Path:
     ax.set_ylabel("RMSE_xyz in contact (mm)")
     ax.set_yscale("log")
     ax.set_title("Scenario II: path RMSE (paper Figure 25)")
-    ax.legend()
+    ax.legend(loc="upper right")
     _save(fig, Path(path))
     return Path(path)
