@@ -97,7 +97,13 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
     first = np.flatnonzero(on & contact)
     phase = _contact_phase(on, contact)
     err = np.linalg.norm(s.p_contact - s.p_desired, axis=1)
-    end_of_courses = int(np.flatnonzero(on)[-1]) + 1 if on.any() else n
+    # Settling is the response to the initial error: measured until the end of the first
+    # course (later retracts and transfers leave the path on purpose).
+    end_of_first = n
+    if on.any():
+        start = int(np.flatnonzero(on)[0])
+        off_after = np.flatnonzero(~on[start:])
+        end_of_first = start + int(off_after[0]) if len(off_after) else n
     f_err = s.f_normal - s.f_desired
     phi = deviation_angle_deg(s.tool_axis, s.normal)
     finite = all(
@@ -111,10 +117,9 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
         "force_mean_n": float(np.mean(s.f_normal[phase])) if phase.any() else np.nan,
         "force_overshoot_n": float(np.max(f_err[phase])) if phase.any() else np.nan,
         "phi_rms_deg": float(np.sqrt(np.mean((phi[phase] - 90.0) ** 2))) if phase.any() else np.nan,
-        # Until the end of the courses: the final retract leaves the path on purpose.
         "settling_time_s": settling_time(
-            s.t[:end_of_courses],
-            err[:end_of_courses],
+            s.t[:end_of_first],
+            err[:end_of_first],
             max(settle_fraction * err[0], settle_floor),
         )
         if n

@@ -86,3 +86,18 @@ def test_contact_losses_count_each_lift_off_in_the_contact_phase():
     contact[700:705] = False
     sig.in_contact = contact
     assert summarize(sig)["contact_losses"] == 2
+
+
+def test_settling_is_measured_until_the_end_of_the_first_course():
+    sig = make_signals()
+    on = sig.on_course.copy()
+    on[800:900] = False  # a transfer off the path after the first course
+    sig.on_course = on
+    p = sig.p_contact.copy()
+    p[800:900] += [0.0, 0.05, 0.0]
+    sig.p_contact = p
+    s = summarize(sig)
+    # e0 = 5 mm, band max(0.1 mm, 0.25 mm) = 0.25 mm: never within band (1 mm in contact)
+    assert np.isnan(s["settling_time_s"])
+    sig.p_contact[300:800] = sig.p_desired[300:800]
+    assert summarize(sig)["settling_time_s"] == pytest.approx(0.3)
