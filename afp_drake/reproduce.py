@@ -79,7 +79,7 @@ COLUMNS = (
     ("rmse_xyz_all_m", "RMSE_xyz whole run (mm)", 1e3),
     ("force_rmse_pct", "force RMSE (% f_d)", 1.0),
     ("force_mean_n", "mean force (N)", 1.0),
-    ("phi_rms_deg", "|φ−90°| RMS (°)", 1.0),
+    ("phi_rms_deg", "φ deviation from 90°, RMS (°)", 1.0),
     ("settling_time_s", "settling (s)", 1.0),
     ("torque_saturation_steps", "saturated steps", 1.0),
     ("contact_losses", "contact losses", 1.0),
