@@ -31,12 +31,9 @@ from afp_drake import PROJECT_ROOT
 from afp_drake.cell import CellConfig, CellHandles, PartConfig, add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor
-from afp_drake.kinematics import R_WC_from_normal_tangent, solve_tool_pose
+from afp_drake.kinematics import Q_SEED_TOOL_DOWN, R_WC_from_normal_tangent, solve_tool_pose
 from afp_drake.press_rig import make_plate
 from afp_drake.workpiece import PartPlacement
-
-#: An elbow-up, tool-down configuration: the seed for pressing near (0.45, 0, 0.2).
-Q_SEED_TOOL_DOWN = np.array([0.0, 0.5, 1.5, 0.0, 1.0, 0.0])
 
 
 @dataclass

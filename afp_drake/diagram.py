@@ -52,6 +52,7 @@ from afp_drake.controllers import (
 )
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.ft_sensor import ForceTorqueSensor
+from afp_drake.kinematics import Q_SEED_TOOL_DOWN
 from afp_drake.press_rig import roller_compression
 from afp_drake.reference import CoursePath, tool_rotation
 from afp_drake.task_frame import (
@@ -62,6 +63,7 @@ from afp_drake.task_frame import (
 )
 from afp_drake.trajectory import (
     JointTrajectory,
+    choose_flips,
     initial_configuration,
     plan_afp_trajectory,
 )
@@ -120,15 +122,14 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig):
             config.cell.roller, config.controller.f_d
         )
     # The yaw the arm can reach at the first course start fixes the initial orientation.
-    probe = plan_afp_trajectory(cell, paths[:1], None, config.trajectory)
-    first = probe.reference.course_segments()[0]
-    p0, n0, t0 = first.path.at(0.0)
+    (flip,), _ = choose_flips(cell, paths[:1], Q_SEED_TOOL_DOWN, config.trajectory.joint_margin)
+    p0, n0, t0 = paths[0].at(0.0)
     p_init = (
         np.asarray(s.initial_position, dtype=float)
         if s.initial_position
         else p0 + np.asarray(s.initial_offset, dtype=float)
     )
-    X_WC0 = RigidTransform(tool_rotation(n0, t0, first.flip_yaw), p_init)
+    X_WC0 = RigidTransform(tool_rotation(n0, t0, flip), p_init)
     if s.approach == "paper":
         traj = plan_afp_trajectory(
             cell, paths, None, config.trajectory, hold_at_start=s.hold_at_start

@@ -21,6 +21,8 @@ from afp_drake.errors import AfpInputError
 
 #: Planning margin from the joint limits (rad); ipa320 uses 0.02, drivers reject ~0.05.
 JOINT_LIMIT_MARGIN = 0.03
+#: An elbow-up, tool-down configuration: the IK seed for tool poses in front of the arm.
+Q_SEED_TOOL_DOWN = np.array([0.0, 0.5, 1.5, 0.0, 1.0, 0.0])
 
 
 def R_WC_from_normal_tangent(n_W: np.ndarray, t_W: np.ndarray) -> RotationMatrix:

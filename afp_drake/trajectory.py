@@ -28,7 +28,12 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from afp_drake.cell import CellHandles
 from afp_drake.errors import AfpInputError
-from afp_drake.kinematics import JOINT_LIMIT_MARGIN, joint_bounds, solve_tool_pose
+from afp_drake.kinematics import (
+    JOINT_LIMIT_MARGIN,
+    Q_SEED_TOOL_DOWN,
+    joint_bounds,
+    solve_tool_pose,
+)
 from afp_drake.reference import (
     CartesianReference,
     CoursePath,
@@ -422,8 +427,6 @@ def plan_afp_trajectory(
 ) -> JointTrajectory:
     """Courses → timed reference → q_d. With X_WC_start=None the reference starts on the
     first course (the paper's scenario set-up); otherwise it plans a smooth approach."""
-    from afp_drake.cell_demo import Q_SEED_TOOL_DOWN
-
     config = config or TrajectoryConfig()
     config.validate()
     if not paths:
