@@ -52,7 +52,11 @@ class TrajectoryConfig:
     """How courses become a timed reference and q_d (paper values where it has them)."""
 
     feed_rate: float = 0.01  # m/s (paper)
-    feed_ramp: float = 0.3  # s, smooth ramp from rest to the feed rate and back
+    #: s, smooth ramp from rest to the feed rate and back (2 s: the first and last 10 mm of a
+    #: course at 0.01 m/s). A gentle start matters: the roller lands while the reference
+    #: already feeds, and a 0.3 s ramp left Scenario I T1 at 0.54 mm / 5.3 % (2 s: 0.42 mm /
+    #: 4.7 %).
+    feed_ramp: float = 2.0
     standoff: float = 0.02  # m above the surface before descent / after retract
     transfer_clearance: float = 0.05  # m above the surface while moving between courses
     free_speed: float = 0.05  # m/s, peak Cartesian speed on free-motion segments
@@ -270,9 +274,18 @@ def _knot_times(seg: Segment, config: TrajectoryConfig) -> np.ndarray:
     times = np.linspace(seg.t0, seg.t1, n)
     if isinstance(seg, CourseSegment):
         # Denser knots inside the feed ramps, where ṡ changes fast.
+        # (every 0.1 s: the spline's velocity must follow ṡ there, not only its position).
         r = min(seg.ramp, seg.duration / 2)
-        extra = np.concatenate([seg.t0 + np.linspace(0, r, 5), seg.t1 - np.linspace(0, r, 5)])
+        k = max(5, int(np.ceil(r / 0.1)) + 1)
+        extra = np.concatenate([seg.t0 + np.linspace(0, r, k), seg.t1 - np.linspace(0, r, k)])
         times = np.unique(np.concatenate([times, extra]))
+        # Near-coincident knots (grids that meet up to rounding) make the C² spline ring:
+        # drop interior knots closer than 1 ms to the knot before, keep both ends.
+        keep = np.concatenate([[True], np.diff(times) > 1e-3])
+        keep[-1] = True  # the segment's end stays…
+        if len(times) > 2 and times[-1] - times[-2] <= 1e-3:
+            keep[-2] = False  # …and its too-close predecessor goes
+        times = times[keep]
     return times
 
 
