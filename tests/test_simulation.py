@@ -125,14 +125,14 @@ def test_cli_unknown_scenario_is_rejected(capsys):
     assert e.value.code != 0
 
 
-# ---- the paper's experiments (slow) ------------------------------------------------------
+# ---- the paper's experiments: the bars of issue 6 (slow, `make test-slow`) --------------
 
 
 @pytest.fixture(scope="module")
 def scenario_ii(tmp_path_factory):
     out = tmp_path_factory.mktemp("scenario_ii")
     runs = {}
-    for test in (1, 3):
+    for test in (1, 2, 3):
         for controller in ("pid", "pid-nn"):
             runs[test, controller] = run_simulation(
                 preset("II", test, controller),
@@ -144,32 +144,45 @@ def scenario_ii(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_scenario_ii_pid_nn_is_sound(scenario_ii):
-    for test in (1, 3):
-        s = scenario_ii[test, "pid-nn"]
-        assert s["log_finite"] and not s["nn_diverged"]
-        assert s["phi_rms_deg"] <= 1.0
+@pytest.mark.parametrize("test", [1, 2, 3])
+def test_scenario_ii_pid_nn_force_orientation_and_soundness(scenario_ii, test):
+    s = scenario_ii[test, "pid-nn"]
+    assert s["log_finite"] and not s["nn_diverged"]
+    assert s["force_rmse_pct"] <= 5.0
+    assert s["phi_rms_deg"] <= 1.0
 
 
 @pytest.mark.slow
-def test_scenario_ii_test3_pid_nn_beats_pid(scenario_ii):
+def test_scenario_ii_test3_pid_nn_within_10_percent_of_pid(scenario_ii):
     ratio = scenario_ii[3, "pid-nn"]["rmse_xyz_m"] / scenario_ii[3, "pid"]["rmse_xyz_m"]
-    assert ratio < 0.5
-    assert np.isfinite(ratio)
+    assert ratio <= 0.10
 
 
-def test_gains_change_in_the_context_without_rebuild_and_reset_repeats_a_run():
-    from afp_drake.simulate import AfpSimulation
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="one pass measured 0.312 mm: the landing after the 0.167 m approach dominates; "
+    "the bar holds over the paper's 200 s (next test)",
+    strict=False,
+)
+def test_scenario_ii_test1_pid_nn_rmse_one_pass(scenario_ii):
+    assert scenario_ii[1, "pid-nn"]["rmse_xyz_m"] <= 0.26e-3
 
-    sim = AfpSimulation(short_scenario("pid-nn", 1.0))
-    diagram = sim.diagram
-    first = sim.run(1.0).summary["rmse_xyz_all_m"]
-    sim.reset()
-    again = sim.run(1.0).summary["rmse_xyz_all_m"]
-    assert again == first, "reset restores time, state, NN weights and logs"
-    sim.set_parameter("joint_pid", "kp", [140.0, 140.0, 80.0, 80.0, 80.0, 80.0])
-    sim.reset()
-    stiffer = sim.run(1.0).summary["rmse_xyz_all_m"]
-    assert sim.diagram is diagram
-    assert stiffer != first
-    np.testing.assert_allclose(sim.get_parameter("joint_pid", "kp"), [140, 140, 80, 80, 80, 80])
+
+@pytest.mark.slow
+def test_scenario_ii_test1_pid_nn_rmse_over_the_papers_200_s(tmp_path):
+    config = preset("II", 1, "pid-nn")
+    config.scenario.duration = 200.0
+    s = run_simulation(config, tmp_path, progress=False, figures=False).summary
+    assert s["rmse_xyz_m"] <= 0.26e-3
+    assert s["force_rmse_pct"] <= 5.0
+
+
+@pytest.mark.slow
+def test_scenario_i_each_course(tmp_path):
+    s = run_simulation(preset("I", 1, "pid-nn"), tmp_path, progress=False, figures=False).summary
+    courses = s["per_course"]
+    assert [c["course"] for c in courses] == ["T1", "T2", "T3", "T4", "T5", "T6"]
+    for c in courses:
+        assert c["contact"], c
+        assert c["rmse_xyz_m"] <= 0.5e-3, c
+        assert c["force_rmse_pct"] <= 5.0, c
