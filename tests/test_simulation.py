@@ -3,7 +3,6 @@ scenarios marked slow (`make test-slow`)."""
 
 import json
 
-import numpy as np
 import pytest
 
 from afp_drake.cli import main
