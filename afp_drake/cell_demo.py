@@ -30,7 +30,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from afp_drake import PROJECT_ROOT
 from afp_drake.cell import CellConfig, CellHandles, PartConfig, add_afp_cell
 from afp_drake.errors import AfpInputError
-from afp_drake.ft_sensor import ForceTorqueSensor
+from afp_drake.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.kinematics import Q_SEED_TOOL_DOWN, R_WC_from_normal_tangent, solve_tool_pose
 from afp_drake.press_rig import make_plate
 from afp_drake.workpiece import PartPlacement
@@ -97,8 +97,7 @@ def build_press_demo(
         sensor = builder.AddSystem(
             ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm)
         )
-        builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
-        builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
+        connect_ft_sensor(builder, plant, sensor)
     diagram = builder.Build()
     return PressDemo(diagram, cell, sensor, q_star, press_force)
 

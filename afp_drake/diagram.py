@@ -51,7 +51,7 @@ from afp_drake.controllers import (
     SelectionMixer,
 )
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
-from afp_drake.ft_sensor import ForceTorqueSensor
+from afp_drake.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.kinematics import Q_SEED_TOOL_DOWN
 from afp_drake.press_rig import roller_compression
 from afp_drake.reference import CoursePath, tool_rotation
@@ -186,17 +186,7 @@ def build_afp_diagram(
             cell.M_SToolSo_S,
         ),
     )
-    if config.ft_sensor.inertia_compensation:
-        builder.Connect(
-            plant.get_body_spatial_velocities_output_port(),
-            ft.GetInputPort("body_spatial_velocities"),
-        )
-        builder.Connect(
-            plant.get_body_spatial_accelerations_output_port(),
-            ft.GetInputPort("body_spatial_accelerations"),
-        )
-    builder.Connect(plant.get_reaction_forces_output_port(), ft.GetInputPort("reaction_forces"))
-    builder.Connect(plant.get_body_poses_output_port(), ft.GetInputPort("body_poses"))
+    connect_ft_sensor(builder, plant, ft)
     builder.Connect(frame_port["normal_W"], ft.GetInputPort("normal_W"))
     kin = builder.AddNamedSystem("contact_kinematics", ContactKinematics(plant, cell.contact_frame))
     builder.Connect(plant.get_state_output_port(), kin.GetInputPort("state"))

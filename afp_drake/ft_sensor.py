@@ -165,6 +165,10 @@ class ForceTorqueSensor(LeafSystem):
         self.DeclareVectorOutputPort("force_magnitude", 1, self._calc_magnitude)
         self.DeclareVectorOutputPort("normal_force", 1, self._calc_normal)
 
+    @property
+    def inertia_compensation(self) -> bool:
+        return self._config.inertia_compensation
+
     # -- the ideal measurement ---------------------------------------------------------
     def _R_WS(self, context: Context) -> np.ndarray:
         X_WB = self._poses_port.Eval(context)[self._body_index]
@@ -261,3 +265,19 @@ class ForceTorqueSensor(LeafSystem):
         else:
             n_W = -R[:, 2]  # out of the part = against the tool axis
         output.SetAtIndex(0, float(n_W @ (R @ m[:3])))
+
+
+def connect_ft_sensor(builder, plant: MultibodyPlant, sensor: ForceTorqueSensor) -> None:
+    """Connects the sensor's plant inputs (reaction forces, body poses and, with inertia
+    compensation, body velocities and accelerations)."""
+    builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    if sensor.inertia_compensation:
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            sensor.GetInputPort("body_spatial_velocities"),
+        )
+        builder.Connect(
+            plant.get_body_spatial_accelerations_output_port(),
+            sensor.GetInputPort("body_spatial_accelerations"),
+        )

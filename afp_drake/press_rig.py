@@ -32,7 +32,7 @@ from afp_drake.cell import (
     add_afp_head,
     add_rigid_part,
 )
-from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig
+from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig, connect_ft_sensor
 from afp_drake.mesh_io import load_part_mesh
 
 CARRIAGE_MASS = 0.5  # kg
@@ -89,17 +89,7 @@ def build_slider_press(
     sensor = builder.AddSystem(
         ForceTorqueSensor(plant, weld, tool_mass, p_SCm, sensor_config, M_tool)
     )
-    builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
-    builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
-    if sensor_config is not None and sensor_config.inertia_compensation:
-        builder.Connect(
-            plant.get_body_spatial_velocities_output_port(),
-            sensor.GetInputPort("body_spatial_velocities"),
-        )
-        builder.Connect(
-            plant.get_body_spatial_accelerations_output_port(),
-            sensor.GetInputPort("body_spatial_accelerations"),
-        )
+    connect_ft_sensor(builder, plant, sensor)
     g = -plant.gravity_field().gravity_vector()[2]
     moving_mass = CARRIAGE_MASS + sum(
         plant.get_body(i).default_mass() for i in plant.GetBodyIndices(head)

@@ -19,7 +19,7 @@ from afp_drake.cell import (
     add_afp_cell,
 )
 from afp_drake.errors import AfpInputError
-from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig
+from afp_drake.ft_sensor import ForceTorqueSensor, FtSensorConfig, connect_ft_sensor
 from afp_drake.mesh_io import load_part_mesh
 from afp_drake.press_rig import build_slider_press, roller_compression
 from afp_drake.workpiece import PartPlacement
@@ -196,8 +196,7 @@ def test_sensor_reads_zero_in_free_air_at_rest():
     sensor = builder.AddSystem(
         ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm)
     )
-    builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
-    builder.Connect(plant.get_body_poses_output_port(), sensor.get_input_port(1))
+    connect_ft_sensor(builder, plant, sensor)
     builder.ExportInput(plant.get_actuation_input_port(), "tau")
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
@@ -352,17 +351,7 @@ def test_inertia_compensation_reads_zero_in_fast_free_motion():
                 cell.M_SToolSo_S,
             )
         )
-        builder.Connect(plant.get_reaction_forces_output_port(), s.get_input_port(0))
-        builder.Connect(plant.get_body_poses_output_port(), s.get_input_port(1))
-        if compensate:
-            builder.Connect(
-                plant.get_body_spatial_velocities_output_port(),
-                s.GetInputPort("body_spatial_velocities"),
-            )
-            builder.Connect(
-                plant.get_body_spatial_accelerations_output_port(),
-                s.GetInputPort("body_spatial_accelerations"),
-            )
+        connect_ft_sensor(builder, plant, s)
         sensors[name] = s
     builder.ExportInput(plant.get_actuation_input_port(), "tau")
     diagram = builder.Build()
