@@ -16,6 +16,7 @@ and the same for velocities. Out of contact (selection disabled) q_d' = q_d.
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, ValueProducer
+from scipy.linalg import lapack
 
 from afp_drake.controllers._common import ArrayLike, ParameterizedSystem, as_selection, as_vector
 from afp_drake.controllers.selection_mixer import DEFAULT_S_TASK
@@ -76,7 +77,7 @@ class HybridPositionReference(ParameterizedSystem):
 
     def _prepare_parameters(self, p) -> None:
         p.keep = 1.0 - p.S_task  # the position-controlled task directions
-        p.mu_sq = float(p.damping[0]) ** 2
+        p.mu_sq_eye = float(p.damping[0]) ** 2 * np.eye(self._n)
 
     def _calc(self, context: Context, value) -> None:
         q_d = self._q_d.Eval(context)
@@ -92,6 +93,8 @@ class HybridPositionReference(ParameterizedSystem):
         ex = J @ E  # task-frame errors (position, velocity)
         ex *= p.keep[:, None]
         # e_q' = (JᵀJ + μ² I)⁻¹ Jᵀ e_x' (damped least squares; = J⁻¹ e_x' away from singularities)
-        A = J.T @ J + p.mu_sq * np.eye(self._n)
-        e = np.linalg.solve(A, J.T @ ex)
+        A = J.T @ J + p.mu_sq_eye
+        _, e, info = lapack.dposv(A, J.T @ ex)  # Cholesky: ~1 µs, numpy's solve ~4 µs
+        if info != 0:
+            e = np.linalg.lstsq(A, J.T @ ex, rcond=None)[0]
         value.set_value((q + e[:, 0], v + e[:, 1]))
