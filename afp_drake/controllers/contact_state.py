@@ -3,7 +3,8 @@ every run is free motion to the surface, then contact)."""
 
 from __future__ import annotations
 
-from pydrake.systems.framework import Context, State
+from pydrake.common.value import Value
+from pydrake.systems.framework import Context, State, ValueProducer
 
 from afp_drake.controllers._common import ParameterizedSystem, as_time_step, as_vector
 from afp_drake.errors import AfpInputError
@@ -89,14 +90,31 @@ class ContactState(ParameterizedSystem):
         self._declare_parameter("dwell", [float(dwell)])
         self._declare_parameter_cache()
         self._state_index = self.DeclareDiscreteState(3)
-        self.DeclareVectorOutputPort("contact_state", 1, self._calc_contact_state)
-        self.DeclareVectorOutputPort("in_contact", 1, self._calc_in_contact)
-        self.DeclareVectorOutputPort("contact_losses", 1, self._calc_contact_losses)
+        # The phase of this sample, computed once and shared by the outputs and the update.
+        self._phase = self.DeclareCacheEntry(
+            description="phase, losses, samples counted towards a switch",
+            value_producer=ValueProducer(
+                allocate=lambda: Value[object](None), calc=self._calc_phase
+            ),
+        )
+        ticket = {self._phase.ticket()}
+        self.DeclareVectorOutputPort(
+            "contact_state", 1, self._calc_contact_state, prerequisites_of_calc=ticket
+        )
+        self.DeclareVectorOutputPort(
+            "in_contact", 1, self._calc_in_contact, prerequisites_of_calc=ticket
+        )
+        self.DeclareVectorOutputPort(
+            "contact_losses", 1, self._calc_contact_losses, prerequisites_of_calc=ticket
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._time_step, 0.0, self._update)
 
     @property
     def time_step(self) -> float:
         return self._time_step
+
+    def _calc_phase(self, context: Context, value) -> None:
+        value.set_value(self._phase_and_losses(context))
 
     def _phase_and_losses(self, context: Context) -> tuple[int, float, int]:
         p = self._params(context)
@@ -116,16 +134,16 @@ class ContactState(ParameterizedSystem):
         return phase, losses, count
 
     def _calc_contact_state(self, context: Context, output) -> None:
-        output.SetAtIndex(0, float(self._phase_and_losses(context)[0]))
+        output.SetAtIndex(0, float(self._phase.Eval(context)[0]))
 
     def _calc_in_contact(self, context: Context, output) -> None:
-        output.SetAtIndex(0, 1.0 if self._phase_and_losses(context)[0] == IN_CONTACT else 0.0)
+        output.SetAtIndex(0, 1.0 if self._phase.Eval(context)[0] == IN_CONTACT else 0.0)
 
     def _calc_contact_losses(self, context: Context, output) -> None:
-        output.SetAtIndex(0, self._phase_and_losses(context)[1])
+        output.SetAtIndex(0, self._phase.Eval(context)[1])
 
     def _update(self, context: Context, state: State) -> None:
-        phase, losses, count = self._phase_and_losses(context)
+        phase, losses, count = self._phase.Eval(context)
         state.get_mutable_discrete_state(self._state_index).set_value(
             [float(phase), losses, float(count)]
         )
