@@ -191,9 +191,24 @@ def validate_cell_config(config: CellConfig) -> None:
 
 
 def part_stl_path(part: PartConfig) -> Path:
-    """The part file; relative paths are taken from the project root."""
-    path = Path(part.stl)
-    return path if path.is_absolute() else PROJECT_ROOT / path
+    """The part file. A relative path is taken from the current directory if the file is
+    there, else from the project root (where the bundled `data/blade_section.stl` is)."""
+    path = Path(part.stl).expanduser()
+    if path.is_absolute():
+        return path
+    here = Path.cwd() / path
+    return here if here.exists() else PROJECT_ROOT / path
+
+
+def missing_part_message(part: PartConfig, field_name: str = "cell.part.stl") -> str:
+    """What `part_stl_path` looked for, for a file that is not there."""
+    path = Path(part.stl).expanduser()
+    if path.is_absolute():
+        return f"{field_name}: {path}: file not found"
+    return (
+        f"{field_name}: {part.stl}: file not found (looked in the current directory "
+        f"{Path.cwd()} and the project root {PROJECT_ROOT})"
+    )
 
 
 def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> CellHandles:

@@ -16,6 +16,7 @@ Command: `afp-drake press [--part STL] [--force 10] [--duration 2]`.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from dataclasses import dataclass
 
@@ -28,7 +29,14 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from afp_drake import PROJECT_ROOT
-from afp_drake.cell import CellConfig, CellHandles, PartConfig, add_afp_cell
+from afp_drake.cell import (
+    CellConfig,
+    CellHandles,
+    PartConfig,
+    add_afp_cell,
+    missing_part_message,
+    part_stl_path,
+)
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.kinematics import Q_SEED_TOOL_DOWN, R_WC_from_normal_tangent, solve_tool_pose
@@ -139,11 +147,27 @@ def run_press(demo: PressDemo, duration: float) -> dict:
     return out
 
 
+#: Deviation of the measured from the commanded press force that `press` warns about.
+PRESS_FORCE_TOLERANCE = 0.05
+
+
 def _run_cli(args: argparse.Namespace) -> int:
+    if not (np.isfinite(args.force) and args.force > 0):
+        raise AfpInputError(f"--force {args.force} must be a finite force > 0 N")
+    if not (np.isfinite(args.duration) and args.duration > 0):
+        raise AfpInputError(f"--duration {args.duration} must be a finite time > 0 s")
     if args.part:
         part = PartConfig(stl=args.part, units=args.units)
-        p_WQ, n_W = np.array(args.point), np.array([0.0, 0.0, 1.0])
+        if not part_stl_path(part).exists():
+            raise AfpInputError(missing_part_message(part, "--part"))
+        point = args.point if args.point is not None else [0.45, 0.0, 0.2]
+        p_WQ, n_W = np.array(point), np.array([0.0, 0.0, 1.0])
     else:
+        if args.point is not None:
+            raise AfpInputError(
+                "--point applies to a part given with --part; the default plate is pressed "
+                "at its centre"
+            )
         cache = PROJECT_ROOT / "cache"
         cache.mkdir(exist_ok=True)
         part = PartConfig(
@@ -156,6 +180,15 @@ def _run_cli(args: argparse.Namespace) -> int:
     print(f"pressed {args.force:g} N for {args.duration:g} s (realtime factor {rtf:.2f})")
     print(f"  contact force (ContactResults): {out['contact_force_N']:.3f} N")
     print(f"  F/T sensor normal force:        {out['sensor_normal_force_N']:.3f} N")
+    deviation = abs(out["contact_force_N"] - args.force) / args.force
+    if deviation > PRESS_FORCE_TOLERANCE:
+        print(
+            f"warning: the contact force is {out['contact_force_N']:.3f} N, "
+            f"{100 * deviation:.0f} % off the {args.force:g} N commanded (no contact at the "
+            "point, a press still settling, or a force beyond the arm's effort limits)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -171,9 +204,9 @@ def register_cli(subparsers) -> None:
         "--point",
         type=float,
         nargs=3,
-        default=[0.45, 0.0, 0.2],
+        default=None,
         metavar=("X", "Y", "Z"),
-        help="press point in world (m), with --part",
+        help="press point in world (m), with --part (default 0.45 0 0.2)",
     )
     p.add_argument("--force", type=float, default=10.0, help="press force (N)")
     p.add_argument("--duration", type=float, default=2.0, help="simulated time (s)")

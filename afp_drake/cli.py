@@ -2,7 +2,8 @@
 
 Each command lives in the module that implements it; that module exposes
 `register_cli(subparsers)`, which adds its sub-parser and sets `func`. This file only
-collects them and turns `AfpInputError` into one clear line on stderr.
+collects them and turns bad input (`AfpInputError`, a bad argument, a file that cannot be
+read or written) into one clear line on stderr and a non-zero exit status (SPEC §7).
 """
 
 from __future__ import annotations
@@ -23,8 +24,15 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line on stderr (no usage block; `--help` has it)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="afp-drake",
         description="Hybrid force/position control (PID/PI + online NN) for AFP on an LWA 4P.",
     )
@@ -42,6 +50,11 @@ def main(argv: list[str] | None = None) -> int:
     except AfpInputError as e:
         print(f"afp-drake {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # an output that cannot be written, an input that cannot be read
+        what = e.strerror or str(e)
+        where = f": {e.filename}" if e.filename else ""
+        print(f"afp-drake {args.command}: error: {what}{where}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"afp-drake {args.command}: interrupted", file=sys.stderr)
         return 130

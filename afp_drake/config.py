@@ -18,9 +18,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from afp_drake.cell import CellConfig, PartConfig, part_stl_path, validate_cell_config
+from afp_drake.cell import (
+    CellConfig,
+    PartConfig,
+    missing_part_message,
+    part_stl_path,
+    validate_cell_config,
+)
 from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCALE
 from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import FtSensorConfig
@@ -30,6 +37,11 @@ from afp_drake.workpiece import SCENARIO_COURSES
 CONTROLLERS = ("pid", "pid-nn")
 SCENARIOS = ("I", "II")
 TESTS = (1, 2, 3)
+#: Longest run planned: the courses are planned (IK) and the log is kept in memory, about
+#: 0.8 kB a sample (0.5 GB for 600 s at 1 ms); the paper's runs are 200 s.
+MAX_DURATION_S = 600.0
+#: Most log samples a run may hold (duration / log_period).
+MAX_LOG_SAMPLES = 1e6
 #: Scenario II perturbation amplitude per test (SPEC §2: A ∈ {0, 1, 5} N).
 TEST_AMPLITUDE_N = {1: 0.0, 2: 1.0, 3: 5.0}
 #: The paper's initial tool positions (SPEC §5), m.
@@ -230,7 +242,7 @@ def _vector(name: str, value, n: int | None = None, nonnegative=False, positive=
     a = np.asarray(value, dtype=float)
     if a.ndim != 1 or (n is not None and a.size != n):
         want = f"{n} values" if n is not None else "a list of numbers"
-        raise AfpInputError(f"{name} = {list(np.atleast_1d(a))} must be {want}")
+        raise AfpInputError(f"{name} = {np.atleast_1d(a).tolist()} must be {want}")
     if not np.isfinite(a).all():
         raise AfpInputError(f"{name} = {a.tolist()} must be finite")
     if nonnegative and (a < 0).any():
@@ -264,7 +276,16 @@ def validate_config(config: SimulationConfig) -> None:
             f"scenario.course_end_margin = {s.course_end_margin!r} must be in [0, 0.1) m"
         )
     if not (np.isfinite(s.duration) and s.duration >= 0):
-        raise AfpInputError(f"scenario.duration = {s.duration!r} must be ≥ 0 s")
+        raise AfpInputError(
+            f"scenario.duration = {s.duration!r} must be a finite number of seconds ≥ 0 "
+            "(0: the approach and one pass of the courses)"
+        )
+    if s.duration > MAX_DURATION_S:
+        raise AfpInputError(
+            f"scenario.duration = {s.duration:g} s is above the {MAX_DURATION_S:g} s this tool "
+            "plans and logs in memory (the paper's runs are 200 s); split a longer study into "
+            "runs"
+        )
     p = s.perturbation
     if p.form not in ("one_minus_sin", "sin"):
         raise AfpInputError(
@@ -317,9 +338,16 @@ def validate_config(config: SimulationConfig) -> None:
     if not config.cell.part.stl:
         raise AfpInputError("cell.part.stl is empty; give the part's STL file")
     if not part_stl_path(config.cell.part).exists():
-        raise AfpInputError(f"cell.part.stl: {config.cell.part.stl}: file not found")
+        raise AfpInputError(missing_part_message(config.cell.part))
     if not (np.isfinite(config.log_period) and config.log_period > 0):
         raise AfpInputError(f"log_period = {config.log_period!r} must be > 0 s")
+    samples = max(s.duration, 60.0) / config.log_period
+    if samples > MAX_LOG_SAMPLES:
+        raise AfpInputError(
+            f"log_period = {config.log_period:g} s over {max(s.duration, 60.0):g} s is "
+            f"{samples:.3g} log samples, above {MAX_LOG_SAMPLES:.0e}; raise log_period "
+            "(e.g. 1e-3 s)"
+        )
 
 
 def save_config(config: SimulationConfig, path: str | Path) -> None:
@@ -330,10 +358,62 @@ def load_config(path: str | Path) -> SimulationConfig:
     path = Path(path)
     if not path.exists():
         raise AfpInputError(f"{path}: config file not found")
+    if path.is_dir():
+        raise AfpInputError(f"{path}: is a directory, expected a config .yaml file")
+    text = path.read_text()
     try:
-        return yaml_load_typed(schema=SimulationConfig, data=path.read_text())
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise AfpInputError(f"{path}: not valid YAML: {problem}{where}") from None
+    if data is None:
+        raise AfpInputError(
+            f"{path}: empty config file; write the fields to change (e.g. `controller: "
+            "{f_d: 10.0}`) or save a full one with afp_drake.config.save_config"
+        )
+    if not isinstance(data, dict):
+        raise AfpInputError(
+            f"{path}: the top level must be a mapping of fields (scenario:, controller:, …), "
+            f"got a {type(data).__name__}"
+        )
+    _check_field_types(SimulationConfig, data, path, "")
+    try:
+        return yaml_load_typed(schema=SimulationConfig, data=text)
     except Exception as e:  # Drake's loader raises RuntimeError on unknown keys / types
         raise AfpInputError(f"{path}: {e}") from e
+
+
+def _check_field_types(schema, data: dict, path: Path, prefix: str) -> None:
+    """Names the field of a wrong-typed value (`f_d: ten`) before Drake's loader, whose
+    message does not say which field it was reading."""
+    hints = {f.name: f.type for f in dataclasses.fields(schema)}
+    for key, value in data.items():
+        if key not in hints:
+            continue  # Drake's loader names unknown fields itself
+        kind, name = hints[key], f"{prefix}{key}"
+        origin = getattr(kind, "__origin__", None)
+        if dataclasses.is_dataclass(kind):
+            if not isinstance(value, dict):
+                raise AfpInputError(f"{path}: {name} must be a mapping of fields, got {value!r}")
+            _check_field_types(kind, value, path, f"{name}.")
+        elif kind in (float, int):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise AfpInputError(f"{path}: {name} = {value!r} must be a number")
+            if kind is int and not isinstance(value, int):
+                raise AfpInputError(f"{path}: {name} = {value!r} must be an integer")
+        elif kind is bool:
+            if not isinstance(value, bool):
+                raise AfpInputError(f"{path}: {name} = {value!r} must be true or false")
+        elif kind is str:
+            if not isinstance(value, str):
+                raise AfpInputError(f"{path}: {name} = {value!r} must be text")
+        elif origin is list and getattr(kind, "__args__", None) == (float,):
+            if not isinstance(value, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in value
+            ):
+                raise AfpInputError(f"{path}: {name} = {value!r} must be a list of numbers")
 
 
 def with_overrides(config: SimulationConfig, **changes) -> SimulationConfig:

@@ -104,7 +104,10 @@ def _read_stl(path: Path) -> trimesh.Trimesh:
     try:
         loaded = trimesh.load_mesh(path, file_type=file_type, process=False)
     except Exception as e:  # trimesh raises many types on garbage input
-        raise AfpInputError(f"{path}: not a readable {file_type.upper()} mesh ({e})") from e
+        why = str(e)
+        if file_type == "stl" and "reshape" in why:  # numpy's words for a short facet
+            why = "a facet does not have exactly 3 vertices"
+        raise AfpInputError(f"{path}: not a readable {file_type.upper()} mesh ({why})") from e
     if isinstance(loaded, trimesh.Scene):
         geoms = [g for g in loaded.geometry.values() if isinstance(g, trimesh.Trimesh)]
         if not geoms:

@@ -10,6 +10,7 @@ summary, and the error is raised again.
 """
 
 import argparse
+import copy
 import json
 import sys
 import time
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
+from afp_drake.cell import PROJECT_ROOT, part_stl_path
 from afp_drake.config import (
     CONTROLLERS,
     SCENARIOS,
@@ -26,6 +28,7 @@ from afp_drake.config import (
     load_config,
     preset,
     save_config,
+    validate_config,
 )
 from afp_drake.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.errors import AfpInputError
@@ -220,16 +223,16 @@ def run_simulation(
     meshcat=None,
 ) -> RunResult:
     """Builds, runs and (with `out_dir`) saves one simulation. Returns its summary and log."""
-    if replay and meshcat is None:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
+    # Bad input fails before anything starts: the config, then the output folder.
+    validate_config(config)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+    if replay and meshcat is None:
+        meshcat = _start_meshcat(progress)
     sim = AfpSimulation(config, meshcat=meshcat)
     if out is not None:
-        save_config(config, out / "config.yaml")
+        save_config(_portable(config), out / "config.yaml")
     result = sim.run(progress=progress, replay=replay)
     result.out_dir = out
     log, summary, handles = result.log, result.summary, sim.handles
@@ -249,6 +252,39 @@ def run_simulation(
     if result.error is not None:
         raise result.error
     return result
+
+
+def _portable(config: SimulationConfig) -> SimulationConfig:
+    """The config to save: a part found from the current directory gets its absolute path,
+    so that the saved file reruns from anywhere (the bundled blade stays project-relative)."""
+    stl = Path(config.cell.part.stl)
+    resolved = part_stl_path(config.cell.part)
+    if stl.is_absolute() or resolved == PROJECT_ROOT / stl:
+        return config
+    saved = copy.deepcopy(config)
+    saved.cell.part.stl = str(resolved.resolve())
+    return saved
+
+
+def _start_meshcat(announce: bool):
+    """A Meshcat server for the recording; its live URL said once, as what it is."""
+    import logging
+
+    from pydrake.geometry import StartMeshcat
+
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)  # Drake's own INFO line reads like the result
+    try:
+        meshcat = StartMeshcat()
+    finally:
+        drake_log.setLevel(level)
+    if announce:
+        print(
+            f"live view while it runs: {meshcat.web_url()} (the replay is saved as replay.html)",
+            file=sys.stderr,
+        )
+    return meshcat
 
 
 def _jsonable(value):
@@ -279,14 +315,22 @@ SUMMARY_LINES = (
 def format_summary(summary: dict) -> str:
     lines = [
         f"Scenario {summary.get('scenario')} test {summary.get('test')}, "
-        f"{summary.get('controller')}: {summary.get('sim_time_s', 0):.1f} s simulated"
+        f"{summary.get('controller')}: {summary.get('sim_time_s', 0):.4g} s simulated"
     ]
+    no_contact = summary.get("contact_phase_s", 1.0) == 0.0
     for key, label, scale, unit in SUMMARY_LINES:
         v = summary.get(key)
         if v is None:
             continue
-        lines.append(f"  {label:28s} {v * scale:10.4g} {unit}")
-    lines.append(f"  {'NN diverged':28s} {summary.get('nn_diverged')}")
+        if isinstance(v, float) and not np.isfinite(v):
+            if key == "settling_time_s":
+                why = "not settled"
+            else:
+                why = "n/a: no contact" if no_contact else "n/a"
+            lines.append(f"  {label:28s} {why:>10s}")
+        else:
+            lines.append(f"  {label:28s} {v * scale:10.4g} {unit}".rstrip())
+    lines.append(f"  {'NN diverged':28s} {'yes' if summary.get('nn_diverged') else 'no':>10s}")
     return "\n".join(lines)
 
 
@@ -296,8 +340,11 @@ def _config_from_args(args: argparse.Namespace) -> SimulationConfig:
     else:
         config = preset(args.scenario, args.test, args.controller)
     if args.duration is not None:
-        if args.duration < 0:
-            raise AfpInputError(f"--duration {args.duration} must be ≥ 0 s")
+        if not (np.isfinite(args.duration) and args.duration >= 0):
+            raise AfpInputError(
+                f"--duration {args.duration} must be a finite number of seconds ≥ 0 "
+                "(0: the approach and one pass of the courses)"
+            )
         config.scenario.duration = args.duration
     return config
 
@@ -326,7 +373,8 @@ def register_cli(subparsers) -> None:
         "--duration",
         type=float,
         default=None,
-        help="simulated time (s); longer than one pass runs the course back and forth",
+        help="simulated time (s); 0 (default): the approach and one pass of the courses; "
+        "longer than one pass runs the courses again until then",
     )
     p.add_argument("--out", default="results/simulate", help="output directory")
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")

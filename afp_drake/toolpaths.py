@@ -177,7 +177,8 @@ def plan_courses(
     if len(offsets) > MAX_PLANES:
         raise AfpInputError(
             f"{part.path}: {len(offsets)} planes {params.spacing * 1e3:g} mm apart across "
-            f"{np.ptp(height):g} m; is the mesh in millimetres? (--units mm)"
+            f"{np.ptp(height):g} m is more than {MAX_PLANES}; use a larger --spacing (or, if "
+            "the part was read in the wrong units, --units mm)"
         )
 
     if params.method == "slice":

@@ -5,10 +5,11 @@ import json
 
 import pytest
 
+from afp_drake.cell import part_stl_path
 from afp_drake.cli import main
 from afp_drake.config import load_config, preset, save_config, validate_config
 from afp_drake.errors import AfpInputError
-from afp_drake.simulate import run_simulation
+from afp_drake.simulate import format_summary, run_simulation
 
 
 def short_scenario(controller: str, duration: float, amplitude: float = 0.0):
@@ -118,10 +119,73 @@ def test_cli_bad_config_exits_non_zero_with_one_line(tmp_path, capsys):
     assert not (tmp_path / "out" / "log.npz").exists()
 
 
-def test_cli_unknown_scenario_is_rejected(capsys):
+def test_cli_unknown_scenario_is_rejected_in_one_line(capsys):
     with pytest.raises(SystemExit) as e:
         main(["simulate", "--scenario", "IV"])
     assert e.value.code != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--scenario" in err[0] and "'II'" in err[0], err
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("controller: {f_d: ten}\n", "controller.f_d = 'ten' must be a number"),
+        ("", "empty config file"),
+        ("controller: {f_d: [1, 2\n", "not valid YAML"),
+        ("scenario: {test: 2.5}\n", "scenario.test = 2.5 must be an integer"),
+        ("controller: {pid: {kp: [70, a]}}\n", "controller.pid.kp"),
+        ("controller: 3\n", "controller must be a mapping"),
+        ("- 1\n- 2\n", "top level must be a mapping"),
+    ],
+)
+def test_cli_malformed_config_file_is_named_in_one_line(tmp_path, capsys, text, expected):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    code = main(["simulate", "--config", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and expected in err[0] and str(path) in err[0], err
+
+
+@pytest.mark.parametrize("duration", ["-1", "inf", "nan", "1e9"])
+def test_cli_bad_duration_fails_at_once(tmp_path, capsys, duration):
+    # 1e9 s used to plan millions of passes before anything was said (memory grew, no end).
+    code = main(["simulate", "--duration", duration, "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "duration" in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_output_that_cannot_be_written_is_one_line(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    code = main(["simulate", "--out", str(blocker), "--quiet", "--no-replay"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and str(blocker) in err[0], err
+
+
+def test_relative_part_path_is_found_from_the_current_directory(tmp_path, monkeypatch):
+    config = preset("II", 1, "pid")
+    (tmp_path / "my_part.stl").write_bytes(part_stl_path(config.cell.part).read_bytes())
+    monkeypatch.chdir(tmp_path)
+    config.cell.part.stl = "my_part.stl"
+    validate_config(config)  # found here, not under the project root
+    config.cell.part.stl = "missing.stl"
+    with pytest.raises(AfpInputError, match="looked in the current directory"):
+        validate_config(config)
+
+
+def test_summary_without_contact_says_so_instead_of_nan():
+    summary = {
+        "rmse_xyz_m": float("nan"),
+        "force_rmse_pct": float("nan"),
+        "settling_time_s": float("nan"),
+        "contact_phase_s": 0.0,
+        "nn_diverged": False,
+    }
+    text = format_summary(summary)
+    assert "nan" not in text and "no contact" in text and "not settled" in text, text
 
 
 # ---- the paper's experiments: the bars of issue 6 (slow, `make test-slow`) --------------
