@@ -95,8 +95,12 @@ class NnConfig:
     * the backprop step acts like an integral gain ≈ 0.44·α·λ²/t_s: at α = 0.5, λ = 10 that
       is ~22,000 N·m/(rad·s), and with the paper's PID gains and the LWA 4P's reflected
       rotor inertias the loop chatters at ±10 N·m and the nets saturate, where
-      o(1 − o) → 0 and they never unlearn. α = 0.01 (J1-J4) and 0.05 (J5, J6) keep the
-      loop damped;
+      o(1 − o) → 0 and they never unlearn. α = 0.03 (J1-J4) and 0.15 (J5, J6) keep the
+      loop damped and learn the roller's sliding friction (μ·f_d = 3 N) quickly after
+      touch-down: the roller lands with J5 ~15 mrad past its target (the nets' wind-up
+      over the approach) and the soft PID cannot pull it back against the friction
+      alone (Scenario II Test 1, one pass, contact RMSE: α ×1 0.312 mm, ×2 0.258 mm,
+      ×3 0.239 mm);
     * the error input e(t) is scaled by 3000 /rad (1 mrad → 3), so the hidden layer sees
       the small in-contact errors; with the 0.1 rad of the generic scale the nets barely
       react to them (a sweep of 10, 100, 300, 1000, 3000 gave contact RMSE 1.9, 1.4,
@@ -105,7 +109,7 @@ class NnConfig:
     """
 
     output_gain: list[float] = field(default_factory=lambda: [10.0] * 4 + [5.0] * 2)
-    learning_rate: list[float] = field(default_factory=lambda: [0.01] * 4 + [0.05] * 2)
+    learning_rate: list[float] = field(default_factory=lambda: [0.03] * 4 + [0.15] * 2)
     activation: str = "bipolar"
     update_rule: str = "backprop"
     input_scale: list[float] = field(default_factory=lambda: list(POSITION_INPUT_SCALE))

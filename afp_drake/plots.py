@@ -17,7 +17,7 @@ AXES = ("x", "y", "z")
 
 def _save(fig, path: Path) -> None:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # keeps legends outside the axes
     plt.close(fig)
 
 
@@ -76,7 +76,11 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
     axes[0].set_ylabel("q (rad), q_d dotted")
     axes[1].set_ylabel("q_d − q (°)")
     axes[1].set_xlabel("time (s)")
-    axes[0].legend(ncol=6, fontsize=8, loc="upper right")
+    # Legends outside the axes: inside, they hid a trace (q6 on the default run).
+    axes[0].legend(ncol=1, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    axes[1].legend(ncol=1, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    axes[0].set_title("joint angles (paper Figure 12)")
+    fig.suptitle(label)
     _save(fig, out / "joints.png")
 
     # Tool speed (Figure 13).
@@ -89,6 +93,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
     ax.set_xlabel("time (s)")
     ax.set_ylabel("speed (mm/s)")
     ax.legend(loc="upper right")
+    ax.set_title(f"tool speed (paper Figure 13), {label}")
     _save(fig, out / "tool_speed.png")
 
     # φ and force (Figures 14, 18, 21, 24).
@@ -115,23 +120,38 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
         ax.plot(t, log["tau"][:, j], lw=0.8, label=f"τ{j + 1}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("τ (N·m)")
-    ax.legend(ncol=6, fontsize=8, loc="upper right")
+    ax.legend(ncol=1, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title(f"joint torques (paper Figure 15), {label}")
     _save(fig, out / "torques.png")
 
     if "nn_position_weight_norm" in log:
         fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
         axes[0, 0].plot(t, log["nn_position_weight_norm"])
         axes[0, 0].set_ylabel("‖w‖ position nets")
-        axes[1, 0].plot(t, log["nn_position_tau"])
+        lines = axes[1, 0].plot(t, log["nn_position_tau"])
         axes[1, 0].set_ylabel("τ_nn,q (N·m)")
+        fig.legend(
+            lines,
+            [f"J{j + 1}" for j in range(len(lines))],
+            title="position nets",
+            loc="upper center",
+            ncol=len(lines),
+            fontsize=8,
+            bbox_to_anchor=(0.5, 0.0),  # below the axes, clear of the traces
+        )
         axes[0, 1].plot(t, log["nn_force_weight_norm"])
         axes[0, 1].set_ylabel("‖w‖ force net")
         axes[1, 1].plot(t, log["nn_force_tau"])
         axes[1, 1].set_ylabel("τ_nn,f (N)")
         for a in axes[-1]:
             a.set_xlabel("time (s)")
+        fig.suptitle(f"NN compensators: weight norms and outputs, {label}")
         _save(fig, out / "nn.png")
     return out
+
+
+#: The paper's PID+NN path RMSE without perturbation (its §5.3: 0.02573 cm).
+PAPER_PID_NN_RMSE_MM = 0.2573
 
 
 def rmse_bars(rows: list[dict], path: str | Path) -> Path:
@@ -156,6 +176,10 @@ def rmse_bars(rows: list[dict], path: str | Path) -> Path:
     ax.set_xticks(np.arange(len(controllers)), ["PID/PI", "PID/PI + NN"])
     ax.set_ylabel("RMSE_xyz in contact (mm)")
     ax.set_yscale("log")
+    finite = [r["rmse_xyz_m"] * 1e3 for r in rows if np.isfinite(r.get("rmse_xyz_m", np.nan))]
+    if finite:  # a decade below the smallest bar, so that every bar shows
+        ax.set_ylim(bottom=10.0 ** np.floor(np.log10(min(finite))))
+    ax.axhline(PAPER_PID_NN_RMSE_MM, color="k", ls="--", lw=0.8, label="paper, PID+NN (0.257 mm)")
     ax.set_title("Scenario II: path RMSE (paper Figure 25)")
     ax.legend(loc="upper right")
     _save(fig, Path(path))

@@ -222,11 +222,6 @@ def test_scenario_ii_test3_pid_nn_within_10_percent_of_pid(scenario_ii):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="one pass measured 0.312 mm: the landing after the 0.167 m approach dominates; "
-    "the bar holds over the paper's 200 s (next test)",
-    strict=False,
-)
 def test_scenario_ii_test1_pid_nn_rmse_one_pass(scenario_ii):
     assert scenario_ii[1, "pid-nn"]["rmse_xyz_m"] <= 0.26e-3
 
