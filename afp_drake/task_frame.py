@@ -4,7 +4,7 @@ task-space selection needs (SPEC §3 "task" mode).
 Task frame T (from the reference): x = feed direction, y = roller axle, z = tool axis
 into the part (the inward surface normal on a course). The force branch acts along z_T.
 
-* `desired_task_frame_source(reference)`: a C++ `TrajectorySource` sampled at 1 ms with
+* `desired_task_frame_source(reference)`: a `SampledSignalSource` sampled at 1 ms with
   [p_WC_desired (3), normal_W (3, out of the part), R_WT (9, row-major), phase (1),
   course_index (1), on_course (1)]; `TASK_FRAME_SLICES` names the pieces.
 * `ContactKinematics`: from the plant state and R_WT, the contact-frame Jacobian J_C
@@ -19,8 +19,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
-from pydrake.systems.primitives import TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
 from afp_drake.reference import CartesianReference, Phase
 
@@ -61,13 +59,48 @@ def sample_reference(
     return times, values
 
 
+class SampledSignalSource(LeafSystem):
+    """Zero-order hold of a signal sampled every dt: values[:, k] on [t_k, t_k+1), the
+    first sample before t_0 and the last one after the end.
+
+    The same output as a `TrajectorySource` of `PiecewisePolynomial.ZeroOrderHold`, in
+    30× less memory: Drake's polynomial holds ~5 kB a sample of this 18-vector (0.85 GB
+    for the paper's 200 s), a numpy table 144 B. One Python callback a step (the output
+    depends on time only).
+
+    Output port: y (n).
+    """
+
+    def __init__(self, times: np.ndarray, values: np.ndarray):
+        super().__init__()
+        times = np.asarray(times, dtype=float)
+        values = np.asarray(values, dtype=float)
+        if values.ndim != 2 or values.shape[1] != times.size or times.size < 1:
+            raise ValueError(f"values must be n × {times.size}, got {values.shape}")
+        steps = np.diff(times)
+        if steps.size and not np.allclose(steps, steps[0], rtol=0, atol=1e-9):
+            raise ValueError("times must be uniformly spaced")
+        self._t0 = float(times[0])
+        self._dt = float(steps[0]) if steps.size else 1.0
+        self._last = times.size - 1
+        self._rows = np.ascontiguousarray(values.T)  # one row per sample
+        self.DeclareVectorOutputPort(
+            "y", values.shape[0], self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        # The simulator's sample times are k·dt exactly as np.arange makes them; the 1e-9
+        # of a sample only guards a time a rounding below t_k.
+        k = int((context.get_time() - self._t0) / self._dt + 1e-9)
+        output.SetFromVector(self._rows[min(max(k, 0), self._last)])
+
+
 def desired_task_frame_source(
     reference: CartesianReference, dt: float = 1e-3
-) -> tuple[TrajectorySource, np.ndarray, np.ndarray]:
+) -> tuple[SampledSignalSource, np.ndarray, np.ndarray]:
     """A zero-order-hold source of the sampled reference (held after its end)."""
     times, values = sample_reference(reference, dt)
-    traj = PiecewisePolynomial.ZeroOrderHold(times, values)
-    return TrajectorySource(traj), times, values
+    return SampledSignalSource(times, values), times, values
 
 
 def on_course(phase: np.ndarray) -> np.ndarray:

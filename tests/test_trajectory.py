@@ -196,3 +196,30 @@ def test_default_blade_placement_reaches_all_six_courses():
     Q = traj.knot_q
     assert (Q >= cell.plant.GetPositionLowerLimits()[:, None] + margin - 1e-6).all()
     assert (Q <= cell.plant.GetPositionUpperLimits()[:, None] - margin + 1e-6).all()
+
+
+def test_sampled_signal_source_is_the_zero_order_hold_of_its_samples():
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from afp_drake.task_frame import SampledSignalSource
+
+    dt = 1e-3
+    times = np.arange(0.0, 0.05 + 0.5 * dt, dt)
+    values = np.vstack([np.sin(40 * times), times**2, np.round(times * 100)])
+    ours = SampledSignalSource(times, values)
+    drake = TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, values))
+    ours_context, drake_context = ours.CreateDefaultContext(), drake.CreateDefaultContext()
+    # Sample times as the simulator makes them (k · dt), between samples, and before.
+    for t in [k * dt for k in range(len(times) - 1)] + [0.0123, 0.04999, -1.0]:
+        ours_context.SetTime(t)
+        drake_context.SetTime(t)
+        expected = drake.get_output_port().Eval(drake_context)
+        np.testing.assert_array_equal(ours.get_output_port().Eval(ours_context), expected)
+    # From the last sample on, the last sample is held (Drake's polynomial holds the one
+    # before it: its last break closes a segment).
+    for t in (times[-1], 0.2):
+        ours_context.SetTime(t)
+        np.testing.assert_array_equal(ours.get_output_port().Eval(ours_context), values[:, -1])
+    with pytest.raises(ValueError, match="uniformly"):
+        SampledSignalSource(np.array([0.0, 1e-3, 3e-3]), np.zeros((1, 3)))
