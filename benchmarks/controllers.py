@@ -13,7 +13,9 @@ Each block's share is printed two ways: its marginal cost (the full diagram minu
 diagram without that block, whose outputs are replaced by constant sources of the same
 size), and the Python time spent inside its own calc and update callbacks (exclusive of
 the other blocks' callbacks they trigger; the rest is Drake's C++ event handling,
-port and cache plumbing and the plant).
+port and cache plumbing and the plant). Last, the floor: the same diagram with each
+block replaced by a `Hollow` one (same ports and events, every input read once a sample,
+no arithmetic).
 
 Run: .venv/bin/python benchmarks/controllers.py [--seconds 2] [--repeats 5]
 """
@@ -24,10 +26,11 @@ import argparse
 import time
 
 import numpy as np
+from pydrake.common.value import Value
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, PortDataType, ValueProducer
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Demultiplexer, Sine
 
 from afp_drake.controllers import (
@@ -64,7 +67,73 @@ def _stub_arm_urdf() -> str:
     return '<?xml version="1.0"?><robot name="stub">' + "".join(links + joints) + "</robot>"
 
 
-def build(without: str | None = None, controllers: bool = True):
+UPDATING = ("pid", "pi", "nn_q", "nn_f", "contact")  # blocks with a periodic update
+
+
+class Hollow(LeafSystem):
+    """A block's ports and events without its arithmetic: the floor of the Drake/Python
+    plumbing for the same wiring.
+
+    Same input and output ports as `system` (names, sizes, abstract types). One cache
+    entry per sample evaluates every connected input, as the real blocks do; each output
+    copies a constant out of it; with `update`, a periodic unrestricted update at the same
+    period reads the cache and its own state and writes the state back.
+    """
+
+    def __init__(self, system, update: bool):
+        super().__init__()
+        self._inputs = []
+        for i in range(system.num_input_ports()):
+            port = system.get_input_port(i)
+            if port.get_data_type() == PortDataType.kVectorValued:
+                self._inputs.append(self.DeclareVectorInputPort(port.get_name(), port.size()))
+            else:
+                model = port.Allocate()
+                self._inputs.append(self.DeclareAbstractInputPort(port.get_name(), model))
+        self._cache = self.DeclareCacheEntry(
+            description="inputs read",
+            value_producer=ValueProducer(allocate=lambda: Value[object](None), calc=self._read),
+        )
+        ticket = {self._cache.ticket()}
+        for i in range(system.num_output_ports()):
+            port = system.get_output_port(i)
+            if port.get_data_type() == PortDataType.kVectorValued:
+                zeros = np.zeros(port.size())
+
+                def calc(context, output, zeros=zeros):
+                    self._cache.Eval(context)
+                    output.SetFromVector(zeros)
+
+                self.DeclareVectorOutputPort(
+                    port.get_name(), port.size(), calc, prerequisites_of_calc=ticket
+                )
+            else:
+                model = port.Allocate()
+
+                def calc_abstract(context, value, model=model):
+                    self._cache.Eval(context)
+                    value.SetFrom(model)
+
+                self.DeclareAbstractOutputPort(
+                    port.get_name(),
+                    alloc=lambda model=model: model.Clone(),
+                    calc=calc_abstract,
+                    prerequisites_of_calc=ticket,
+                )
+        if update:
+            self._state = self.DeclareDiscreteState(1)
+            self.DeclarePeriodicUnrestrictedUpdateEvent(TIME_STEP, 0.0, self._update)
+
+    def _read(self, context, value) -> None:
+        value.set_value([port.Eval(context) for port in self._inputs if port.HasValue(context)])
+
+    def _update(self, context, state) -> None:
+        self._cache.Eval(context)
+        x = context.get_discrete_state(self._state).get_value()
+        state.get_mutable_discrete_state(self._state).set_value(x)
+
+
+def build(without: str | None = None, controllers: bool = True, hollow: bool = False):
     """The benchmark diagram; `without` names a block to replace by constant sources."""
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(TIME_STEP))
@@ -103,6 +172,8 @@ def build(without: str | None = None, controllers: bool = True):
             5.0, t_on=0.0, body_index=plant.GetBodyByName("l5").index(), p_BoBq_B=(0, 0, 0.05)
         ),
     }
+    if hollow:
+        blocks = {name: Hollow(s, name in UPDATING) for name, s in blocks.items()}
     blocks = {name: builder.AddSystem(s) for name, s in blocks.items() if name != without}
     fallback = {  # what a removed block's consumers read instead
         ("pid", "tau_pid"): np.zeros(6),
@@ -248,6 +319,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {block:13s} {inside.get(block, 0.0):6.1f} us")
     rest = total_timed - sum(inside.values())
     print(f"  {'rest':13s} {rest:6.1f} us  (Drake C++ events/ports/caches, plant, timers)")
+    floor = us_per_step(build(hollow=True), args.seconds, args.repeats) - stub
+    print(
+        f"the same ports, events and input reads with the arithmetic removed: {floor:6.1f} "
+        f"us/step (the Python floor of this wiring; target {TARGET_US:.0f})"
+    )
     print("PASS" if total <= TARGET_US else "FAIL", f"{total:.1f} us vs target {TARGET_US:.0f} us")
     return 0
 
