@@ -191,13 +191,14 @@ def validate_cell_config(config: CellConfig) -> None:
 
 
 def part_stl_path(part: PartConfig) -> Path:
-    """The part file. A relative path is taken from the current directory if the file is
-    there, else from the project root (where the bundled `data/blade_section.stl` is)."""
+    """The part file. A relative path names a file of the project (the bundled
+    `data/blade_section.stl`, which every saved config refers to) if the project has one
+    there, else a file in the current directory."""
     path = Path(part.stl).expanduser()
     if path.is_absolute():
         return path
-    here = Path.cwd() / path
-    return here if here.exists() else PROJECT_ROOT / path
+    bundled = PROJECT_ROOT / path
+    return bundled if bundled.exists() else Path.cwd() / path
 
 
 def missing_part_message(part: PartConfig, field_name: str = "cell.part.stl") -> str:
@@ -206,8 +207,8 @@ def missing_part_message(part: PartConfig, field_name: str = "cell.part.stl") ->
     if path.is_absolute():
         return f"{field_name}: {path}: file not found"
     return (
-        f"{field_name}: {part.stl}: file not found (looked in the current directory "
-        f"{Path.cwd()} and the project root {PROJECT_ROOT})"
+        f"{field_name}: {part.stl}: file not found (looked in the project root "
+        f"{PROJECT_ROOT} and the current directory {Path.cwd()})"
     )
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from afp_drake.errors import AfpInputError
@@ -50,10 +51,14 @@ def main(argv: list[str] | None = None) -> int:
     except AfpInputError as e:
         print(f"afp-drake {args.command}: error: {e}", file=sys.stderr)
         return 2
-    except OSError as e:  # an output that cannot be written, an input that cannot be read
-        what = e.strerror or str(e)
-        where = f": {e.filename}" if e.filename else ""
-        print(f"afp-drake {args.command}: error: {what}{where}", file=sys.stderr)
+    except OSError as e:
+        # A file the user named that cannot be read or written has a file name; any other
+        # OSError is a fault of ours and keeps its traceback (so does AFP_DEBUG=1).
+        if not e.filename or os.environ.get("AFP_DEBUG"):
+            raise
+        where = f"{e.filename}" + (f" -> {e.filename2}" if e.filename2 else "")
+        what = e.strerror or type(e).__name__
+        print(f"afp-drake {args.command}: error: {where}: {what}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"afp-drake {args.command}: interrupted", file=sys.stderr)

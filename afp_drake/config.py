@@ -345,13 +345,16 @@ def validate_config(config: SimulationConfig) -> None:
         raise AfpInputError(missing_part_message(config.cell.part))
     if not (np.isfinite(config.log_period) and config.log_period > 0):
         raise AfpInputError(f"log_period = {config.log_period!r} must be > 0 s")
-    samples = max(s.duration, 60.0) / config.log_period
-    if samples > MAX_LOG_SAMPLES:
-        raise AfpInputError(
-            f"log_period = {config.log_period:g} s over {max(s.duration, 60.0):g} s is "
-            f"{samples:.3g} log samples, above {MAX_LOG_SAMPLES:.0e}; raise log_period "
-            "(e.g. 1e-3 s)"
-        )
+    if s.duration / config.log_period > MAX_LOG_SAMPLES:
+        raise AfpInputError(log_size_message(s.duration, config.log_period))
+
+
+def log_size_message(run_s: float, log_period: float) -> str:
+    return (
+        f"log_period = {log_period:g} s over a {run_s:g} s run is "
+        f"{run_s / log_period:.3g} log samples, above {MAX_LOG_SAMPLES:.0e}; raise log_period "
+        "(e.g. 0.001 s) or shorten the run"
+    )
 
 
 def save_config(config: SimulationConfig, path: str | Path) -> None:
@@ -364,7 +367,10 @@ def load_config(path: str | Path) -> SimulationConfig:
         raise AfpInputError(f"{path}: config file not found")
     if path.is_dir():
         raise AfpInputError(f"{path}: is a directory, expected a config .yaml file")
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise AfpInputError(f"{path}: not a text file; expected a YAML config") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
@@ -382,16 +388,34 @@ def load_config(path: str | Path) -> SimulationConfig:
             f"{path}: the top level must be a mapping of fields (scenario:, controller:, …), "
             f"got a {type(data).__name__}"
         )
+    # Drake's loader does not always say which field it was reading (and reads a name
+    # where a list of names belongs as its letters): name the field first.
     _check_field_types(SimulationConfig, data, path, "")
     try:
         return yaml_load_typed(schema=SimulationConfig, data=text)
-    except Exception as e:  # Drake's loader raises RuntimeError on unknown keys / types
+    except Exception as e:  # unknown keys, and what the check above leaves to Drake
         raise AfpInputError(f"{path}: {e}") from e
 
 
+def _is_number(value) -> bool:
+    """What Drake's loader reads as a number: a YAML number, or text float() reads (YAML
+    1.1, which PyYAML follows, reads `1e-3` as text; Drake reads it as 0.001)."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int | float):
+        return True
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return False
+        return True
+    return False
+
+
 def _check_field_types(schema, data: dict, path: Path, prefix: str) -> None:
-    """Names the field of a wrong-typed value (`f_d: ten`) before Drake's loader, whose
-    message does not say which field it was reading."""
+    """Names the field of a wrong-typed value (`f_d: ten`, `courses: T1`). Lenient where
+    Drake's loader is (numbers as text, 10.0 for an integer)."""
     hints = {f.name: f.type for f in dataclasses.fields(schema)}
     for key, value in data.items():
         if key not in hints:
@@ -403,9 +427,9 @@ def _check_field_types(schema, data: dict, path: Path, prefix: str) -> None:
                 raise AfpInputError(f"{path}: {name} must be a mapping of fields, got {value!r}")
             _check_field_types(kind, value, path, f"{name}.")
         elif kind in (float, int):
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if not _is_number(value):
                 raise AfpInputError(f"{path}: {name} = {value!r} must be a number")
-            if kind is int and not isinstance(value, int):
+            if kind is int and not float(value).is_integer():
                 raise AfpInputError(f"{path}: {name} = {value!r} must be an integer")
         elif kind is bool:
             if not isinstance(value, bool):
@@ -414,10 +438,11 @@ def _check_field_types(schema, data: dict, path: Path, prefix: str) -> None:
             if not isinstance(value, str):
                 raise AfpInputError(f"{path}: {name} = {value!r} must be text")
         elif origin is list and getattr(kind, "__args__", None) == (float,):
-            if not isinstance(value, list) or not all(
-                isinstance(v, int | float) and not isinstance(v, bool) for v in value
-            ):
+            if not isinstance(value, list) or not all(_is_number(v) for v in value):
                 raise AfpInputError(f"{path}: {name} = {value!r} must be a list of numbers")
+        elif origin is list and getattr(kind, "__args__", None) == (str,):
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise AfpInputError(f"{path}: {name} = {value!r} must be a list of names")
 
 
 def with_overrides(config: SimulationConfig, **changes) -> SimulationConfig:

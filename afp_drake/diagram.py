@@ -39,7 +39,13 @@ from pydrake.systems.primitives import (
 )
 
 from afp_drake.cell import CellHandles, add_afp_cell, part_stl_path
-from afp_drake.config import SimulationConfig, validate_config
+from afp_drake.config import (
+    MAX_DURATION_S,
+    MAX_LOG_SAMPLES,
+    SimulationConfig,
+    log_size_message,
+    validate_config,
+)
 from afp_drake.contact_patch import ContactPatch
 from afp_drake.controllers import (
     BackpropCompensator,
@@ -51,6 +57,7 @@ from afp_drake.controllers import (
     SelectionMixer,
 )
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
+from afp_drake.errors import AfpInputError
 from afp_drake.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.kinematics import Q_SEED_TOOL_DOWN
 from afp_drake.press_rig import roller_compression
@@ -154,6 +161,14 @@ def build_afp_diagram(
     cell = add_afp_cell(builder, config.cell)
     plant = cell.plant
     paths, traj, q0, X_WC0, error = plan_scenario(cell, config)
+    run_s = config.scenario.duration or traj.reference.end_time
+    if run_s > MAX_DURATION_S + 60.0:  # one pass of a user's long courses, say
+        raise AfpInputError(
+            f"the planned run is {run_s:.0f} s, above the {MAX_DURATION_S:g} s this tool logs "
+            "in memory; give fewer courses (scenario.courses) or a shorter duration"
+        )
+    if run_s / config.log_period > MAX_LOG_SAMPLES:
+        raise AfpInputError(log_size_message(run_s, config.log_period))
     n = plant.num_positions()
     ts = config.cell.time_step
 

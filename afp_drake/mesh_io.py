@@ -106,7 +106,7 @@ def _read_stl(path: Path) -> trimesh.Trimesh:
     except Exception as e:  # trimesh raises many types on garbage input
         why = str(e)
         if file_type == "stl" and "reshape" in why:  # numpy's words for a short facet
-            why = "a facet does not have exactly 3 vertices"
+            why = f"a facet without exactly 3 vertices, or a truncated file: {why}"
         raise AfpInputError(f"{path}: not a readable {file_type.upper()} mesh ({why})") from e
     if isinstance(loaded, trimesh.Scene):
         geoms = [g for g in loaded.geometry.values() if isinstance(g, trimesh.Trimesh)]

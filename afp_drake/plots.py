@@ -177,8 +177,8 @@ def rmse_bars(rows: list[dict], path: str | Path) -> Path:
     ax.set_ylabel("RMSE_xyz in contact (mm)")
     ax.set_yscale("log")
     finite = [r["rmse_xyz_m"] * 1e3 for r in rows if np.isfinite(r.get("rmse_xyz_m", np.nan))]
-    if finite:  # a decade below the smallest bar, so that every bar shows
-        ax.set_ylim(bottom=10.0 ** np.floor(np.log10(min(finite))))
+    if finite:  # the decade below the smallest bar, so that every bar shows
+        ax.set_ylim(bottom=10.0 ** (np.ceil(np.log10(min(finite))) - 1.0))
     ax.axhline(PAPER_PID_NN_RMSE_MM, color="k", ls="--", lw=0.8, label="paper, PID+NN (0.257 mm)")
     ax.set_title("Scenario II: path RMSE (paper Figure 25)")
     ax.legend(loc="upper right")

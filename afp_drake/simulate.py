@@ -255,7 +255,7 @@ def run_simulation(
 
 
 def _portable(config: SimulationConfig) -> SimulationConfig:
-    """The config to save: a part found from the current directory gets its absolute path,
+    """The config to save: a part found in the current directory gets its absolute path,
     so that the saved file reruns from anywhere (the bundled blade stays project-relative)."""
     stl = Path(config.cell.part.stl)
     resolved = part_stl_path(config.cell.part)
@@ -373,8 +373,9 @@ def register_cli(subparsers) -> None:
         "--duration",
         type=float,
         default=None,
-        help="simulated time (s); 0 (default): the approach and one pass of the courses; "
-        "longer than one pass runs the courses again until then",
+        help="simulated time (s); 0: the approach and one pass of the courses (the "
+        "presets'); longer than one pass runs the courses again until then (at most 600 s); "
+        "default: the preset's or the --config file's",
     )
     p.add_argument("--out", default="results/simulate", help="output directory")
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")

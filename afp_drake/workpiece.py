@@ -32,6 +32,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from afp_drake import DATA_DIR
+from afp_drake.errors import AfpInputError
 from afp_drake.toolpath_io import Course
 from afp_drake.toolpaths import ToolpathParams, plan_courses
 
@@ -100,4 +101,11 @@ def scenario_courses(
     """
     X_WP = (placement or PartPlacement()).X_WP()
     plan = _bundled_plan(params or ToolpathParams(), Path(stl))
+    missing = [f"{label} ({name})" for label, name in SCENARIO_COURSES.items() if name not in plan]
+    if missing:
+        raise AfpInputError(
+            f"{stl}: the scenarios' courses {', '.join(missing)} are not among the "
+            f"{len(plan)} tool paths of this part (T01–T{len(plan):02d}); the paper's "
+            "scenarios are defined on the bundled blade section"
+        )
     return {label: course_in_world(plan[name], X_WP) for label, name in SCENARIO_COURSES.items()}

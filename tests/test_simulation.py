@@ -137,6 +137,7 @@ def test_cli_unknown_scenario_is_rejected_in_one_line(capsys):
         ("controller: {pid: {kp: [70, a]}}\n", "controller.pid.kp"),
         ("controller: 3\n", "controller must be a mapping"),
         ("- 1\n- 2\n", "top level must be a mapping"),
+        ("scenario: {courses: T1}\n", "scenario.courses = 'T1' must be a list of names"),
     ],
 )
 def test_cli_malformed_config_file_is_named_in_one_line(tmp_path, capsys, text, expected):
@@ -167,13 +168,36 @@ def test_cli_output_that_cannot_be_written_is_one_line(tmp_path, capsys):
 
 def test_relative_part_path_is_found_from_the_current_directory(tmp_path, monkeypatch):
     config = preset("II", 1, "pid")
-    (tmp_path / "my_part.stl").write_bytes(part_stl_path(config.cell.part).read_bytes())
+    bundled = part_stl_path(config.cell.part)
+    (tmp_path / "my_part.stl").write_bytes(bundled.read_bytes())
+    # A file of the same relative path as the bundled blade does not shadow it.
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "blade_section.stl").write_text("solid shadow\nendsolid shadow\n")
     monkeypatch.chdir(tmp_path)
+    assert part_stl_path(config.cell.part) == bundled
     config.cell.part.stl = "my_part.stl"
-    validate_config(config)  # found here, not under the project root
+    assert part_stl_path(config.cell.part) == tmp_path / "my_part.stl"
+    validate_config(config)
     config.cell.part.stl = "missing.stl"
-    with pytest.raises(AfpInputError, match="looked in the current directory"):
+    with pytest.raises(AfpInputError, match="and the current directory"):
         validate_config(config)
+
+
+def test_numbers_written_as_yaml_1_1_text_still_load(tmp_path):
+    # PyYAML reads 1e-3 as text; Drake's loader reads it as a number, and so must we.
+    path = tmp_path / "ok.yaml"
+    path.write_text("log_period: 1e-3\ncontroller: {f_d: 1e1, contact_dwell: 10.0}\n")
+    config = load_config(path)
+    assert config.log_period == 1e-3 and config.controller.f_d == 10.0
+    assert config.controller.contact_dwell == 10
+
+
+def test_binary_config_file_is_one_line(tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(bytes(range(128, 256)))
+    code = main(["simulate", "--config", str(path), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "not a text file" in err[0], err
 
 
 def test_summary_without_contact_says_so_instead_of_nan():
