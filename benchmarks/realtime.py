@@ -8,7 +8,8 @@
    point with 10 N through C++ systems only (afp_drake/cell_demo.py), same blade mesh
    and roller: the plant step's own cost.
 3. The rest is the Python systems (controller blocks, F/T sensor, contact kinematics and
-   patch) and logging: its share of the wall time.
+   patch) and logging: its share of the wall time; logging's own share is the full
+   diagram's cost minus that of the same diagram logging once a second.
 
 Figures are medians over the windows; this VM varies by ±30 % between runs.
 Target (issue 6): realtime factor ≥ 1.5.
@@ -50,12 +51,20 @@ def main() -> None:
     args = parser.parse_args()
 
     config = preset("II", 3, "pid-nn")
-    diagram, handles = build_afp_diagram(config)
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    set_initial_state(diagram, context, handles)
-    simulator.Initialize()
-    full = time_windows(simulator, args.start, args.window, args.repeats)
+
+    def run_full(log_period: float):
+        config.log_period = log_period
+        diagram, handles = build_afp_diagram(config)
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        set_initial_state(diagram, context, handles)
+        simulator.Initialize()
+        return time_windows(simulator, args.start, args.window, args.repeats), handles, context
+
+    # Loggers that sample once a second: the same diagram without the cost of logging
+    # (and of the outputs only the loggers read).
+    unlogged, _, _ = run_full(1.0)
+    full, handles, context = run_full(1e-3)
     pc = handles.cell.plant.GetMyContextFromRoot(context)
     results = handles.cell.plant.get_contact_results_output_port().Eval(pc)
     faces = sum(
@@ -103,6 +112,12 @@ def main() -> None:
     )
     rest = us_full - us_plant
     print(f"  Python systems + logging: {rest:7.0f} µs/step  ({100 * rest / us_full:4.1f} %)")
+    us_unlogged = statistics.median(unlogged)
+    logging = us_full - us_unlogged
+    print(
+        f"    of which logging at 1 ms (24 loggers, and the outputs only they read): "
+        f"{logging:5.0f} µs/step  ({100 * logging / us_full:4.1f} %)"
+    )
     print(f"  target: realtime factor ≥ 1.5 ({'met' if 1e3 / us_full >= 1.5 else 'NOT met'})")
 
 
