@@ -116,7 +116,7 @@ class NnConfig:
     estimate_plant_sign: bool = False
     weight_bound: float = 100.0
     seed: int = 0
-    #: |e| the learning step uses is clipped here (units of e; 0 means no clip: the
+    #: |e| the learning step uses is clipped here (units of e; [] means no clip: the
     #: paper's law). See BackpropCompensator.
     error_clip: list[float] = field(default_factory=lambda: [0.01] * 6)
 

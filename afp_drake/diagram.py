@@ -20,7 +20,7 @@ closed loop's response to the initial error; the selection is gated by the conta
 so until the roller touches, the arm is under pure position control.
 """
 
-import copy
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -99,6 +99,13 @@ class AfpHandles:
         return self.trajectory.end_time
 
 
+def run_end_time(config: SimulationConfig, trajectory: JointTrajectory) -> float:
+    """Where a run ends: the end of the planned trajectory, or the configured duration if
+    that is shorter (a longer duration plans more passes, SPEC §5)."""
+    end = trajectory.end_time
+    return min(end, config.scenario.duration) if config.scenario.duration > 0 else end
+
+
 def scenario_paths(config: SimulationConfig) -> list[CoursePath]:
     """The scenario's courses on the part, in world, as continuous paths."""
     part = config.cell.part
@@ -123,13 +130,13 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig):
     """(paths, trajectory, q0, X_WC0, initial error) for the scenario."""
     paths = _passes_for_duration(scenario_paths(config), config)
     s = config.scenario
-    if config.controller.reference_at_compression:
-        config = copy.deepcopy(config)
-        config.trajectory.contact_depth = roller_compression(
-            config.cell.roller, config.controller.f_d
+    tc = config.trajectory
+    if config.controller.reference_at_compression:  # the reference at f_d's compression
+        tc = dataclasses.replace(
+            tc, contact_depth=roller_compression(config.cell.roller, config.controller.f_d)
         )
     # The yaw the arm can reach at the first course start fixes the initial orientation.
-    (flip,), _ = choose_flips(cell, paths[:1], Q_SEED_TOOL_DOWN, config.trajectory.joint_margin)
+    (flip,), _ = choose_flips(cell, paths[:1], Q_SEED_TOOL_DOWN, tc.joint_margin)
     p0, n0, t0 = paths[0].at(0.0)
     p_init = (
         np.asarray(s.initial_position, dtype=float)
@@ -138,14 +145,10 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig):
     )
     X_WC0 = RigidTransform(tool_rotation(n0, t0, flip), p_init)
     if s.approach == "paper":
-        traj = plan_afp_trajectory(
-            cell, paths, None, config.trajectory, hold_at_start=s.hold_at_start
-        )
-        q0 = initial_configuration(cell, X_WC0, traj.q_start, config.trajectory.joint_margin)
+        traj = plan_afp_trajectory(cell, paths, None, tc, hold_at_start=s.hold_at_start)
+        q0 = initial_configuration(cell, X_WC0, traj.q_start, tc.joint_margin)
     else:
-        traj = plan_afp_trajectory(
-            cell, paths, X_WC0, config.trajectory, hold_at_start=s.hold_at_start
-        )
+        traj = plan_afp_trajectory(cell, paths, X_WC0, tc, hold_at_start=s.hold_at_start)
         q0 = traj.q_start
     error = float(np.linalg.norm(p_init - traj.reference.segments[0].contact_point(0.0)))
     return paths, traj, q0, X_WC0, error
@@ -161,8 +164,8 @@ def build_afp_diagram(
     cell = add_afp_cell(builder, config.cell)
     plant = cell.plant
     paths, traj, q0, X_WC0, error = plan_scenario(cell, config)
-    run_s = config.scenario.duration or traj.reference.end_time
-    if run_s > MAX_DURATION_S + 60.0:  # one pass of a user's long courses, say
+    run_s = run_end_time(config, traj)  # a one-pass run is as long as its courses
+    if run_s > MAX_DURATION_S:
         raise AfpInputError(
             f"the planned run is {run_s:.0f} s, above the {MAX_DURATION_S:g} s this tool logs "
             "in memory; give fewer courses (scenario.courses) or a shorter duration"

@@ -138,6 +138,7 @@ class ForceTorqueSensor(LeafSystem):
                 plant.get_body_spatial_accelerations_output_port().Allocate(),
             )
         self._tool_mass = float(tool_mass)
+        self._mc = self._tool_mass * self._p_SCm  # the tool's first moment of mass, kg·m
         self._measurement = self.DeclareCacheEntry(
             "measurement",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(15)), calc=self._calc_cache),
@@ -201,8 +202,7 @@ class ForceTorqueSensor(LeafSystem):
             A_S[:3] = R_SW @ A.rotational()
             A_S[3:] = R_SW @ A.translational()
             MA = self._M @ A_S  # [I α + c × a; m a + α × c] with c = m p_SCm
-            mc = self._tool_mass * self._p_SCm
-            out[:3] += MA[3:] + _cross(w, _cross(w, mc))
+            out[:3] += MA[3:] + _cross(w, _cross(w, self._mc))
             out[3:] += MA[:3] + _cross(w, self._I_S @ w)
         return out
 

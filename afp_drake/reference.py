@@ -139,12 +139,9 @@ class Segment:
         """Where the roller should touch the part (on a course), else where C should be."""
         return self.pose(t).translation()
 
-    def sample(self, times: np.ndarray):
+    def sample(self, times: np.ndarray):  # pragma: no cover - abstract
         """Vectorised poses at `times`: (p_WC (N×3), R_WC (N×3×3), contact point (N×3))."""
-        poses = [self.pose(float(t)) for t in times]
-        p = np.array([X.translation() for X in poses]).reshape(-1, 3)
-        R = np.array([X.rotation().matrix() for X in poses]).reshape(-1, 3, 3)
-        return p, R, p.copy()
+        raise NotImplementedError
 
 
 @dataclass
@@ -281,9 +278,14 @@ class CartesianReference:
     def end_time(self) -> float:
         return self.segments[-1].t1
 
+    def segment_indices(self, times) -> np.ndarray:
+        """Index of the segment each time falls in (the first before the start, the last
+        after the end)."""
+        i = np.searchsorted(self._t0, times, side="right") - 1
+        return np.clip(i, 0, len(self.segments) - 1)
+
     def segment_at(self, t: float) -> Segment:
-        i = int(np.searchsorted(self._t0, t, side="right") - 1)
-        return self.segments[min(max(i, 0), len(self.segments) - 1)]
+        return self.segments[int(self.segment_indices(t))]
 
     def pose(self, t: float) -> RigidTransform:
         return self.segment_at(t).pose(min(max(t, self.start_time), self.end_time))

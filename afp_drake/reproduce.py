@@ -117,7 +117,9 @@ def write_tables(rows: list[dict], out: Path) -> None:
         csv_rows.append({"run": name, **{k: r.get(k) for k, _, _ in COLUMNS}})
         for course in r.get("per_course", []) if r["scenario"] == "I" else []:
             if not course.get("contact"):
-                lines.append(f"| &nbsp;&nbsp;{course['course']} | no contact |" + " |" * 9)
+                lines.append(
+                    f"| &nbsp;&nbsp;{course['course']} | no contact |" + " |" * (len(COLUMNS) - 1)
+                )
                 continue
             sub = {
                 "rmse_xyz_m": course["rmse_xyz_m"],

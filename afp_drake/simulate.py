@@ -30,7 +30,7 @@ from afp_drake.config import (
     save_config,
     validate_config,
 )
-from afp_drake.diagram import AfpHandles, build_afp_diagram, set_initial_state
+from afp_drake.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
 from afp_drake.errors import AfpInputError
 from afp_drake.metrics import RunSignals, summarize
 from afp_drake.task_frame import TASK_FRAME_SLICES, on_course
@@ -140,10 +140,7 @@ class AfpSimulation:
     @property
     def end_time(self) -> float:
         """The reference's end, or the configured duration if shorter."""
-        end = self.handles.end_time
-        if self.config.scenario.duration > 0:
-            end = min(end, self.config.scenario.duration)
-        return end
+        return run_end_time(self.config, self.handles.trajectory)
 
     def system(self, name: str):
         return self.handles.systems[name]

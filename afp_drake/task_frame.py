@@ -40,11 +40,7 @@ def sample_reference(
     times = np.arange(0.0, reference.end_time + 0.5 * dt, dt)
     values = np.zeros((TASK_FRAME_SIZE, len(times)))
     clipped = np.clip(times, reference.start_time, reference.end_time)
-    index = np.clip(
-        np.searchsorted([seg.t0 for seg in reference.segments], clipped, side="right") - 1,
-        0,
-        len(reference.segments) - 1,
-    )
+    index = reference.segment_indices(clipped)
     for i, seg in enumerate(reference.segments):
         mask = index == i
         if not mask.any():

@@ -16,6 +16,7 @@ Target (issue 6): realtime factor ≥ 1.5.
 """
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
@@ -27,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from afp_drake.cell_demo import build_press_demo  # noqa: E402
 from afp_drake.config import preset  # noqa: E402
-from afp_drake.diagram import build_afp_diagram, set_initial_state  # noqa: E402
+from afp_drake.simulate import AfpSimulation  # noqa: E402
 
 
 def time_windows(simulator, start: float, window: float, repeats: int) -> list[float]:
@@ -53,18 +54,14 @@ def main() -> None:
     config = preset("II", 3, "pid-nn")
 
     def run_full(log_period: float):
-        config.log_period = log_period
-        diagram, handles = build_afp_diagram(config)
-        simulator = Simulator(diagram)
-        context = simulator.get_mutable_context()
-        set_initial_state(diagram, context, handles)
-        simulator.Initialize()
-        return time_windows(simulator, args.start, args.window, args.repeats), handles, context
+        sim = AfpSimulation(dataclasses.replace(config, log_period=log_period))
+        return time_windows(sim.simulator, args.start, args.window, args.repeats), sim
 
     # Loggers that sample once a second: the same diagram without the cost of logging
     # (and of the outputs only the loggers read).
-    unlogged, _, _ = run_full(1.0)
-    full, handles, context = run_full(1e-3)
+    unlogged, _ = run_full(1.0)
+    full, sim = run_full(1e-3)
+    handles, context = sim.handles, sim.context
     pc = handles.cell.plant.GetMyContextFromRoot(context)
     results = handles.cell.plant.get_contact_results_output_port().Eval(pc)
     faces = sum(

@@ -301,6 +301,7 @@ class BackpropCompensator(ParameterizedSystem):
         p.zeros = np.zeros(self._n)
         p.weight_bound_value = float(p.weight_bound[0])
         p.error_clip_float = float(p.error_clip[0])
+        p.clips_error = bool(np.isfinite(p.error_clip).any())  # skip a clip that cannot bind
         p.frozen = bool(p.learning_frozen[0] > 0.5)
         p.estimating = bool(p.estimate_plant_sign[0] > 0.5)
 
@@ -377,7 +378,9 @@ class BackpropCompensator(ParameterizedSystem):
             if self._update_rule == "backprop":
                 # neural_net.backprop_increment with the constants folded: δ_o of eq. (28)
                 # times α is rate_slope e ĝ o(1 − o), rate_slope = α (2)λ.
-                e_learn = np.clip(fw.e, -p.error_clip, p.error_clip)
+                e_learn = fw.e
+                if p.clips_error:
+                    e_learn = np.minimum(np.maximum(e_learn, -p.error_clip), p.error_clip)
                 delta_out = p.rate_slope * e_learn * plant_sign * fw.o * (1.0 - fw.o)
                 increment = nn.layer_increments(fw.weights, fw.x_aug, fw.h, delta_out)
             else:

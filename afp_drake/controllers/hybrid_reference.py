@@ -16,10 +16,9 @@ and the same for velocities. Out of contact (selection disabled) q_d' = q_d.
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, ValueProducer
-from scipy.linalg import lapack
 
 from afp_drake.controllers._common import ArrayLike, ParameterizedSystem, as_selection, as_vector
-from afp_drake.controllers.selection_mixer import DEFAULT_S_TASK
+from afp_drake.controllers.selection_mixer import DEFAULT_S_TASK, damped_solve
 
 
 class HybridPositionReference(ParameterizedSystem):
@@ -93,8 +92,5 @@ class HybridPositionReference(ParameterizedSystem):
         ex = J @ E  # task-frame errors (position, velocity)
         ex *= p.keep[:, None]
         # e_q' = (JᵀJ + μ² I)⁻¹ Jᵀ e_x' (damped least squares; = J⁻¹ e_x' away from singularities)
-        A = J.T @ J + p.mu_sq_eye
-        _, e, info = lapack.dposv(A, J.T @ ex)  # Cholesky: ~1 µs, numpy's solve ~4 µs
-        if info != 0:
-            e = np.linalg.lstsq(A, J.T @ ex, rcond=None)[0]
+        e = damped_solve(J.T, p.mu_sq_eye, J.T @ ex)
         value.set_value((q + e[:, 0], v + e[:, 1]))

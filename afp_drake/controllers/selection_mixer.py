@@ -26,10 +26,11 @@ LWA4P_EFFORT_LIMITS = (64.0, 64.0, 64.0, 64.0, 19.0, 19.0)
 DEFAULT_S_TASK = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 
 
-def _damped_solve(J_C: np.ndarray, damping_sq_eye: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """(J_C J_Cᵀ + μ² I)^{-1} rhs, by one Cholesky solve (LAPACK dposv, ~1 µs; numpy's
-    solve costs 4 µs and pinv 20 µs at this size, drake-notes.md). Falls back to least
-    squares when μ = 0 and J_C is singular (the matrix is then not positive definite)."""
+def damped_solve(J_C: np.ndarray, damping_sq_eye: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(J_C J_Cᵀ + μ² I)^{-1} rhs (given J_Cᵀ: (J_Cᵀ J_C + μ² I)^{-1} rhs), by one
+    Cholesky solve (LAPACK dposv, ~1 µs; numpy's solve costs 4 µs and pinv 20 µs at this
+    size, drake-notes.md). Falls back to least squares when μ = 0 and J_C is singular (the
+    matrix is then not positive definite)."""
     A = J_C @ J_C.T + damping_sq_eye
     _, solution, info = lapack.dposv(A, rhs)
     if info != 0:
@@ -69,7 +70,7 @@ def selection_projector(
         return np.zeros((n, n))
     # One solve gives A^{-1} J_C (whose selected rows are R, A being symmetric) and A^{-1} E.
     E = np.eye(6)[:, selected]
-    solution = _damped_solve(J_C, float(damping) ** 2 * np.eye(6), np.hstack([J_C, E]))
+    solution = damped_solve(J_C, float(damping) ** 2 * np.eye(6), np.hstack([J_C, E]))
     R = solution[selected, :n]
     J_sel = J_C[selected]
     M = R @ J_sel.T  # = I − μ² (A^{-1})_sel,sel
@@ -199,7 +200,7 @@ class SelectionMixer(ParameterizedSystem):
                 # M = I − μ² (A^{-1})_sel,sel: one solve with right-hand sides [J_C z | E].
                 rhs = p.rhs_template.copy()
                 rhs[:, 0] = J_C @ (tau_f - tau_q)
-                solution = _damped_solve(J_C, p.damping_sq_eye, rhs)
+                solution = damped_solve(J_C, p.damping_sq_eye, rhs)
                 if p.single_axis is not None:  # the default S_task: the normal only
                     i = p.single_axis
                     coefficient = solution[i, 0] / (1.0 - p.damping_sq * solution[i, 1])
