@@ -195,3 +195,30 @@ def test_scenario_flag_over_a_saved_scenario_II_config_takes_scenario_I_and_says
     assert (r.scenario, r.test) == ("I", 1)
     assert any("--scenario I overrides" in c for c in r.conflicts)
     assert any("scenario.courses" in o for o in r.overrides)  # the file's T1 only, listed
+
+
+@pytest.mark.parametrize(
+    "controller, nn",
+    [("pid", False), ("pid-nn", True), ("pid-tuned", False), ("pid-tuned-nn", True)],
+)
+def test_each_controller_preset_builds_what_it_names(controller, nn):
+    from afp_drake.runs.config import TUNED_PID_GAINS
+    from afp_drake.runs.diagram import build_afp_diagram
+
+    config = preset("II", 3, controller)
+    tuned = controller.startswith("pid-tuned")
+    expected_kp = TUNED_PID_GAINS["kp"] if tuned else [70.0, 70.0, 40.0, 40.0, 40.0, 40.0]
+    assert config.controller.pid.kp == expected_kp
+    assert config.controller.pid.ki == (TUNED_PID_GAINS["ki"] if tuned else [0.5] * 6)
+    # the force PI and the NN settings are the paper preset's in every variant
+    assert config.controller.force_pi == preset("II", 3, "pid").controller.force_pi
+    diagram, handles = build_afp_diagram(config)
+    names = {s.get_name() for s in diagram.GetSystems()}
+    assert ({"nn_position", "nn_force"} <= names) is nn
+    assert bool({"nn_position", "nn_force"} & names) is nn  # both or neither
+    # the gains the diagram runs with are the preset's
+    pid = handles.systems["joint_pid"]
+    context = pid.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    np.testing.assert_array_equal(pid._params(context).kp, expected_kp)
+    r = resolve_config(controller=controller)
+    assert r.config.controller.type == controller and r.label.endswith(controller)

@@ -34,7 +34,27 @@ from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCAL
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.trajectory import TrajectoryConfig
 
-CONTROLLERS = ("pid", "pid-nn")
+CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn")
+#: What each controller preset is (`--help`, the README, the run summary).
+CONTROLLER_HELP = {
+    "pid": "PID/PI, the paper's gains",
+    "pid-nn": "PID/PI + NN compensators, the paper's gains",
+    "pid-tuned": "PID/PI, tuned joint gains (TUNED_PID_GAINS), no NN",
+    "pid-tuned-nn": "PID/PI + NN compensators on the tuned joint gains",
+}
+#: The tuned PID/PI baseline (README "A tuned PID/PI baseline"): the sweep
+#: `afp-drake sweep --scenario II --test 3 --controller pid --grid controller.pid.ki=0.5,5,50
+#: --grid controller.pid.kp=paper,2×paper`; the best path error with the contact force
+#: within 5 % of f_d is K_i = 5, K_p twice the paper's (4.30 mm, 4.23 % against 11.92 mm,
+#: 28.0 % with the paper's gains). K_d and the force PI as the paper's preset.
+TUNED_PID_GAINS = {"kp": [140.0, 140.0, 80.0, 80.0, 80.0, 80.0], "ki": [5.0] * 6}
+
+
+def uses_nn(controller: str) -> bool:
+    """Whether a controller preset has the two NN compensators."""
+    return controller.endswith("-nn")
+
+
 SCENARIOS = ("I", "II")
 TESTS = (1, 2, 3)
 #: The run when nothing names one: the CLI, a config file without a scenario, preset().
@@ -143,7 +163,8 @@ class NnConfig:
 class ControllerConfig:
     """The hybrid controller: PID (+ NN) on joints, PI (+ NN) on force, mixed by S."""
 
-    type: str = "pid-nn"  # "pid" (PID/PI baseline) or "pid-nn"
+    #: "pid", "pid-nn", "pid-tuned" or "pid-tuned-nn" (CONTROLLER_HELP); names the preset
+    type: str = "pid-nn"
     f_d: float = 10.0  # N, desired normal force
     selection_mode: str = "task"  # "task" or "joint" (paper-literal)
     #: joint mode only: 1 for the joints under force control.
@@ -271,6 +292,9 @@ def preset(
         )
     config = SimulationConfig()
     config.controller.type = controller
+    if controller.startswith("pid-tuned"):
+        config.controller.pid.kp = list(TUNED_PID_GAINS["kp"])
+        config.controller.pid.ki = list(TUNED_PID_GAINS["ki"])
     s = config.scenario
     s.name = scenario
     s.initial_offset = list(PAPER_INITIAL_OFFSET[scenario])

@@ -12,8 +12,9 @@ wires (docs/design.md §2–3, paper Figure 4)
 
 (q, v from the plant state; f_n from the F/T sensor on the weld reaction, along the
 desired normal) and logs what the metrics need (docs/design.md §6). With
-controller.type "pid" the two NN compensators are left out (the PID/PI baseline with the
-same gains). Each stage is one helper below; each returns the ports the next one needs.
+controller.type "pid" or "pid-tuned" the two NN compensators are left out (the PID/PI
+baseline with the same gains). Each stage is one helper below; each returns the ports the
+next one needs.
 """
 
 from dataclasses import dataclass, field
@@ -56,7 +57,13 @@ from afp_drake.planning.task_frame import (
     desired_task_frame_source,
 )
 from afp_drake.planning.trajectory import JointTrajectory
-from afp_drake.runs.config import ControllerConfig, NnConfig, SimulationConfig, validate_config
+from afp_drake.runs.config import (
+    ControllerConfig,
+    NnConfig,
+    SimulationConfig,
+    uses_nn,
+    validate_config,
+)
 from afp_drake.runs.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
     ScenarioPlan,
     plan_scenario,
@@ -252,7 +259,7 @@ def _add_controller(
     systems |= {"force_pi": pi, "f_d": f_d}
     tau_q = systems["joint_pid"].GetOutputPort("tau_pid")
     u_f = pi.GetOutputPort("u_f")
-    if c.type == "pid-nn":
+    if uses_nn(c.type):
         n = cell.plant.num_positions()
         nn_q = builder.AddNamedSystem("nn_position", _compensator(c.nn_position, n, ts))
         builder.Connect(q_d, nn_q.GetInputPort("x_d"))

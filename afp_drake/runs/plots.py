@@ -257,14 +257,28 @@ def _figure_nn(d: _RunSignals, log: dict, handles, out: Path) -> None:
 
 #: The paper's PID+NN path RMSE without perturbation (its §5.3: 0.02573 cm).
 PAPER_PID_NN_RMSE_MM = 0.2573
+#: Figure labels and colours of the controller presets, in the order figures show them.
+CONTROLLER_LABEL = {
+    "pid": "PID/PI",
+    "pid-nn": "PID/PI + NN",
+    "pid-tuned": "PID/PI tuned",
+    "pid-tuned-nn": "PID/PI tuned + NN",
+}
+CONTROLLER_COLOR = {
+    "pid": "tab:orange",
+    "pid-nn": "tab:blue",
+    "pid-tuned": "tab:brown",
+    "pid-tuned-nn": "tab:cyan",
+}
 
 
 def rmse_bars(rows: list[dict], path: str | Path) -> Path:
     """Figure 25: RMSE of PID vs PID+NN for Scenario II tests 1-3."""
     tests = sorted({r["test"] for r in rows if r["scenario"] == "II"})
-    controllers = ["pid", "pid-nn"]
+    present = {r["controller"] for r in rows}
+    controllers = [c for c in CONTROLLER_LABEL if c in present] or ["pid", "pid-nn"]
     colors = {1: "tab:green", 2: "tab:orange", 3: "tab:red"}
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(3.5 + 1.75 * len(controllers), 4))
     width = 0.25
     for k, test in enumerate(tests):
         values = []
@@ -278,7 +292,7 @@ def rmse_bars(rows: list[dict], path: str | Path) -> Path:
         x = np.arange(len(controllers)) + (k - 1) * width
         bars = ax.bar(x, values, width, color=colors.get(test), label=f"Test {test}")
         ax.bar_label(bars, fmt="%.3g", fontsize=8)
-    ax.set_xticks(np.arange(len(controllers)), ["PID/PI", "PID/PI + NN"])
+    ax.set_xticks(np.arange(len(controllers)), [CONTROLLER_LABEL[c] for c in controllers])
     ax.set_ylabel("RMSE_xyz in contact (mm)")
     finite = [
         r["rmse_xyz_m"] * 1e3
@@ -319,7 +333,7 @@ def comparison_figures(rows: list[dict], out_dir: str | Path) -> list[Path]:
         if not logs:
             continue
         fig, axes = plt.subplots(2, 3, figsize=(16, 7))
-        colors = {"pid": "tab:orange", "pid-nn": "tab:blue"}
+        colors = CONTROLLER_COLOR
         for ctrl, log in logs.items():
             t = log["t"]
             p_d = log["task_frame"][:, TASK_FRAME_SLICES["p_WC_desired"]]
@@ -327,7 +341,7 @@ def comparison_figures(rows: list[dict], out_dir: str | Path) -> list[Path]:
             touching = (log["contact_area"][:, 0] > 0) & on_course(
                 log["task_frame"][:, TASK_FRAME_SLICES["phase"]][:, 0]
             )
-            label = {"pid": "PID/PI", "pid-nn": "PID/PI + NN"}.get(ctrl, ctrl)
+            label = CONTROLLER_LABEL.get(ctrl, ctrl)
             c = colors.get(ctrl)
             axes[0, 0].semilogy(
                 t, np.maximum(np.linalg.norm(e, axis=1), 1e-4), color=c, lw=0.8, label=label

@@ -1,6 +1,7 @@
 """`afp-drake reproduce`: the paper's experiments end to end (docs/design.md §5–7).
 
-Scenario II, tests 1-3, PID/PI against PID/PI + NN with the same gains, and Scenario I
+Scenario II, tests 1-3, PID/PI against PID/PI + NN with the same gains, the paper's and
+the tuned baseline's (controller presets pid, pid-nn, pid-tuned, pid-tuned-nn), and Scenario I
 (T1-T6 in one run) for both controllers. Each run writes its own folder under
 DIR/runs/; DIR gets table.md, table.csv, rmse_bars.png (paper Figure 25) and
 compare_test1…3.png (PID/PI and PID/PI + NN on the same axes, Figures 19–24).
@@ -20,7 +21,11 @@ from afp_drake.runs.config import preset
 
 #: (scenario, test, controller) of every run, in table order.
 RUNS = tuple(
-    [("II", test, ctrl) for test in (1, 2, 3) for ctrl in ("pid", "pid-nn")]
+    [
+        ("II", test, ctrl)
+        for test in (1, 2, 3)
+        for ctrl in ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn")
+    ]
     + [("I", 1, ctrl) for ctrl in ("pid", "pid-nn")]
 )
 

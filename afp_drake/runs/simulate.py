@@ -25,10 +25,12 @@ from afp_drake.cell.plant import PROJECT_ROOT, part_stl_path
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
 from afp_drake.runs.config import (
+    CONTROLLER_HELP,
     CONTROLLERS,
     SCENARIOS,
     TEST_AMPLITUDE_N,
     SimulationConfig,
+    uses_nn,
     validate_config,
 )
 from afp_drake.runs.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
@@ -372,7 +374,7 @@ def format_summary(summary: dict) -> str:
             lines.append(f"  {label:28s} {why:>10s}")
         else:
             lines.append(f"  {label:28s} {v * scale:10.4g} {unit}".rstrip())
-    if summary.get("controller") == "pid-nn":
+    if uses_nn(summary.get("controller", "")):
         diverged = "yes" if summary.get("nn_diverged") else "no"
         lines.append(f"  {'NN diverged':28s} {diverged:>10s}")
     return "\n".join(lines)
@@ -438,7 +440,8 @@ def register_cli(subparsers) -> None:
         "--controller",
         choices=CONTROLLERS,
         default=None,
-        help="pid (PID/PI) or pid-nn (PID/PI + NN); default: the --config file's, else pid-nn",
+        help="; ".join(f"{k}: {v}" for k, v in CONTROLLER_HELP.items())
+        + "; default: the --config file's, else pid-nn",
     )
     p.add_argument(
         "--config",
