@@ -61,14 +61,14 @@ def ipa320_flange_pose(q):
     return M @ _T(p=(0, 0, 0.085))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope: mutmut maps tests to code through the fixture calls
 def bare_arm():
     builder = DiagramBuilder()
     cell = add_afp_cell(builder, CellConfig(with_head=False))
     return cell
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope (see bare_arm)
 def plate_stl(tmp_path_factory):
     """A 300 × 300 × 20 mm plate with its top face at z = 0."""
     plate = trimesh.creation.box((0.3, 0.3, 0.02))
@@ -218,12 +218,13 @@ def test_sensor_reads_zero_in_free_air_at_rest():
     assert np.linalg.norm(F.translational()) == pytest.approx(9.81, rel=1e-6)
 
 
-def test_sensor_delay_and_lowpass(plate_stl):
+@pytest.mark.parametrize("delay, cutoff_hz", [(5, 20.0), (1, 0.5)])
+def test_sensor_delay_and_lowpass(plate_stl, delay, cutoff_hz):
     """Transport delay shifts the reading by N samples; the low-pass follows
     y_k = y_{k-1} + a (x_k − y_{k-1}), a = 1 − exp(−2π f_c T)."""
     ideal, plant, ideal_sensor = build_press_rig(plate_stl, 10.0)
     delayed, _, delayed_sensor = build_press_rig(
-        plate_stl, 10.0, sensor_config=FtSensorConfig(delay_steps=5)
+        plate_stl, 10.0, sensor_config=FtSensorConfig(delay_steps=delay)
     )
 
     def trace(sim, sensor, n=60):
@@ -238,11 +239,11 @@ def test_sensor_delay_and_lowpass(plate_stl):
     x = trace(ideal, ideal_sensor)
     y = trace(delayed, delayed_sensor)
     assert np.ptp(x[10:]) > 0.1, "the test needs a changing force"
-    assert_allclose(y[6:], x[1:-5], atol=1e-9)
+    assert_allclose(y[delay + 1 :], x[1:-delay], atol=1e-9)
     # Before the delay line fills (and at t = 0, before the plant's first step) it reads 0.
-    assert_allclose(y[:6], 0.0)
+    assert_allclose(y[: delay + 1], 0.0)
 
-    fc = 20.0
+    fc = cutoff_hz
     filtered, _, filtered_sensor = build_press_rig(
         plate_stl, 10.0, sensor_config=FtSensorConfig(lowpass_cutoff_hz=fc)
     )
@@ -250,6 +251,7 @@ def test_sensor_delay_and_lowpass(plate_stl):
     a = 1.0 - np.exp(-2 * np.pi * fc * 1e-3)
     # From the second sample on (the t = 0 event saw no sample yet).
     assert_allclose(z[2:], z[1:-1] + a * (x[2:] - z[1:-1]), atol=1e-9)
+    assert np.abs(z - x).max() > 0.1, "the filter smooths"
 
 
 def test_sensor_noise_is_seeded_gaussian(plate_stl):
@@ -272,11 +274,40 @@ def test_sensor_noise_is_seeded_gaussian(plate_stl):
     assert np.std(a[:, 0]) == pytest.approx(0.2, rel=0.15)
 
 
-def test_sensor_config_rejects_bad_values():
-    with pytest.raises(AfpInputError, match="delay_steps"):
-        FtSensorConfig(delay_steps=-1).validate()
-    with pytest.raises(AfpInputError, match="noise_force_std"):
-        FtSensorConfig(noise_force_std=-0.1).validate()
+def test_sensor_torque_noise_is_zero_mean_gaussian_on_the_moment_only(plate_stl):
+    def run(config):
+        sim, _, sensor = build_press_rig(plate_stl, 10.0, sensor_config=config)
+        sc = sensor.GetMyContextFromRoot(sim.get_mutable_context())
+        out = []
+        for k in range(1, 400):
+            sim.AdvanceTo(1.0 + k * 1e-3)
+            out.append(sensor.GetOutputPort("wrench_S").Eval(sc).copy())
+        return np.array(out)
+
+    clean = run(None)
+    noisy = run(FtSensorConfig(noise_torque_std=0.05, seed=3))
+    noise = noisy - clean
+    assert_allclose(noise[:, :3], 0.0, atol=1e-9)  # the force channels are untouched
+    for axis in range(3, 6):
+        assert np.std(noise[:, axis]) == pytest.approx(0.05, rel=0.15)
+        assert abs(np.mean(noise[:, axis])) < 4 * 0.05 / np.sqrt(len(noise))
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("delay_steps", -1),
+        ("delay_steps", 1.5),
+        ("noise_force_std", -0.1),
+        ("noise_torque_std", -0.1),
+        ("lowpass_cutoff_hz", np.nan),
+        ("period", 0.0),
+        ("period", np.inf),
+    ],
+)
+def test_sensor_config_rejects_bad_values(field, value):
+    with pytest.raises(AfpInputError, match=f"^ft_sensor.{field} = "):
+        FtSensorConfig(**{field: value}).validate()
 
 
 # ---- bad input -------------------------------------------------------------------------
@@ -362,17 +393,22 @@ def test_inertia_compensation_reads_zero_in_fast_free_motion():
     tau = -plant.CalcGravityGeneralizedForces(pc) + np.array([30, -20, 20, 5, 8, 8])
     diagram.get_input_port(0).FixValue(context, tau)
     simulator = Simulator(diagram, context)
-    worst = {name: 0.0 for name in sensors}
+    worst = {name: np.zeros(2) for name in sensors}  # largest |F| (N) and |M| (N·m)
     for k in range(1, 200):
         simulator.AdvanceTo(k * 1e-3)
         for name, s in sensors.items():
-            f = s.GetOutputPort("wrench_S").Eval(s.GetMyContextFromRoot(context))[:3]
-            worst[name] = max(worst[name], float(np.linalg.norm(f)))
+            wrench = s.GetOutputPort("wrench_S").Eval(s.GetMyContextFromRoot(context))
+            assert np.isfinite(wrench).all(), f"{name} at step {k}: {wrench}"
+            size = [np.linalg.norm(wrench[:3]), np.linalg.norm(wrench[3:])]
+            worst[name] = np.maximum(worst[name], size)
     assert np.max(np.abs(plant.GetVelocities(pc))) > 0.5, "the arm moves fast"
-    assert worst["weight_only"] > 2.0
+    assert worst["weight_only"][0] > 2.0 and worst["weight_only"][1] > 0.05
     # Measured 0.047 N: the plant's sampled accelerations and reaction forces agree to
     # within about 1 % of the inertial load, far below contact detection's 2 N.
-    assert worst["dynamics"] < 0.1
+    assert worst["dynamics"][0] < 0.1
+    # The moment about So: the rotational Newton-Euler terms (I α + c × a + ω × I ω)
+    # removed too, to the same ~2 % of the weight-only reading.
+    assert worst["dynamics"][1] < 0.05 * worst["weight_only"][1]
 
 
 def test_roller_compression_at_10N_matches_hertzian_line_contact_scale():

@@ -11,8 +11,14 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
+from afp_drake.cell.ft_sensor import (
+    ForceTorqueSensor,
+    FtSensorConfig,
+    _cross,
+    connect_ft_sensor,
+)
 from afp_drake.cell.plant import CellConfig, add_afp_cell
+from afp_drake.errors import AfpInputError
 
 #: A pose with every joint off zero, so that S, the head and world share no axis.
 Q_TILTED = np.array([0.3, 0.6, -1.1, 0.4, 0.9, -0.5])
@@ -78,3 +84,42 @@ def test_the_wrench_is_the_load_on_the_tool_in_S_and_in_world(F_W):
     wrench_S = sensor.GetOutputPort("wrench_S").Eval(sc)
     assert_allclose(wrench_S[:3], R_SW @ F_W, atol=2e-3)
     assert_allclose(wrench_S[3:], R_SW @ M_W, atol=2e-3)
+
+
+def test_force_magnitude_is_of_the_force_alone_and_normal_force_is_along_normal_W():
+    """|F| (paper eq. 9) leaves the moment out; with normal_W connected the normal force
+    is n·F in world, and without it the tool axis (−z_S) is the normal."""
+    F_W = np.array([3.0, -2.0, 5.0])
+    sensor, sc, X_WS, p_WC = _held(F_W)
+    assert np.linalg.norm(np.cross(p_WC - X_WS.translation(), F_W)) > 0.1, "a moment about So"
+    magnitude = sensor.GetOutputPort("force_magnitude")
+    assert magnitude.size() == 1
+    assert magnitude.Eval(sc)[0] == pytest.approx(np.linalg.norm(F_W), abs=2e-3)
+    normal = sensor.GetOutputPort("normal_force")
+    assert normal.size() == 1
+    z_S = X_WS.rotation().matrix()[:, 2]
+    assert normal.Eval(sc)[0] == pytest.approx(-z_S @ F_W, abs=2e-3)
+    n_W = np.array([0.0, 0.6, 0.8])
+    sensor.GetInputPort("normal_W").FixValue(sc, n_W)
+    assert normal.Eval(sc)[0] == pytest.approx(n_W @ F_W, abs=2e-3)
+
+
+def test_cross_product_helper_is_the_cross_product():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        assert_allclose(_cross(a, b), np.cross(a, b), rtol=0, atol=1e-15)
+
+
+def test_inertia_compensation_without_the_tools_inertia_is_one_clear_error():
+    from pydrake.systems.framework import DiagramBuilder
+
+    cell = add_afp_cell(DiagramBuilder(), CellConfig())
+    with pytest.raises(AfpInputError, match="^inertia_compensation needs the tool's spatial"):
+        ForceTorqueSensor(
+            cell.plant,
+            cell.ft_weld,
+            cell.tool_mass,
+            cell.p_SToolcm,
+            FtSensorConfig(inertia_compensation=True),
+        )

@@ -141,9 +141,11 @@ class ForceTorqueSensor(LeafSystem):
         self._tool_mass = float(tool_mass)
         self._mc = self._tool_mass * self._p_SCm  # the tool's first moment of mass, kg·m
         self._measurement = self.DeclareCacheEntry(
-            "measurement",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(15)), calc=self._calc_cache),
-            {self.all_sources_ticket()},
+            description="measurement",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(15)), calc=self._calc_cache
+            ),
+            prerequisites_of_calc={self.all_sources_ticket()},
         )
 
         if self._config.any_processing():

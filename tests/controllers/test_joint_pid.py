@@ -178,6 +178,13 @@ def test_default_integral_limit_is_tau_limit_over_ki():
         (dict(kp=[1.0], ki=[1.0], kd=[0.0], anti_windup="back_calculation"), "anti_windup"),
         (dict(kp=[1.0], ki=[1.0], kd=[0.0], tau_limit=[-5.0]), "tau_limit"),
         (dict(kp=[[1.0, 2.0], [3.0, 4.0]], ki=[1.0, 1.0], kd=[0.0, 0.0]), "kp"),
+        (dict(kp=[1.0], ki=[-0.5], kd=[0.0]), "ki must be >= 0"),
+        (dict(kp=[1.0], ki=[0.0], kd=[-30.0]), "kd must be >= 0"),
+        (dict(kp=[1.0, 2.0], ki=[0.0, 0.0], kd=[1.0, 1.0, 1.0]), "kd must be 2 values"),
+        (dict(kp=[1.0], ki=[1.0], kd=[0.0], integral_limit=[0.0]), "integral_limit must be > 0"),
+        (dict(kp=[1.0], ki=[1.0], kd=[0.0], integral_limit=[1.0, 2.0]), "integral_limit must be 1"),
+        (dict(kp=[1.0], ki=[1.0], kd=[0.0], tracking_time=[0.0]), "tracking_time must be > 0"),
+        (dict(kp=[1.0], ki=[1.0], kd=[0.0], tracking_time=[1.0, 1.0]), "tracking_time must be 1"),
     ],
 )
 def test_bad_arguments_raise_one_clear_error(kwargs, names):
@@ -189,3 +196,36 @@ def test_diagonal_gain_matrices_are_accepted():
     dut = JointPid(np.diag([70.0, 40.0]), np.diag([0.5, 0.5]), np.diag([30.0, 30.0]))
     assert dut.num_joints == 2
     assert_allclose(dut.get_parameter(dut.CreateDefaultContext(), "kp"), [70.0, 40.0])
+
+
+def test_set_integral_checks_its_size_and_round_trips():
+    dut = JointPid([70.0, 40.0], [0.5, 0.5], [30.0, 30.0])
+    context = dut.CreateDefaultContext()
+    dut.set_integral(context, [0.25, -0.5])
+    assert_allclose(dut.get_integral(context), [0.25, -0.5])
+    with pytest.raises(AfpInputError, match="^JointPid: integral must be 2 values"):
+        dut.set_integral(context, [1.0, 2.0, 3.0])
+
+
+def test_output_saturates_symmetrically_at_both_limits():
+    """τ_sat = clip(τ, −tau_limit, tau_limit): above, below and inside the band."""
+    dut = JointPid([100.0] * 3, [0.0] * 3, [0.0] * 3, tau_limit=[10.0, 20.0, 30.0])
+    context = fixed_context(dut, q=[0.0] * 3, v=[0.0] * 3, q_d=[1.0, -1.0, 0.1], v_d=[0.0] * 3)
+    assert_allclose(dut.GetOutputPort("tau_pid").Eval(context), [10.0, -20.0, 10.0])
+
+
+def test_back_calculation_leaves_a_joint_without_integral_gain_alone():
+    """K_i = 0 on joint 2: nothing to unwind there (1/(K_i T_t) is taken as 0), so its
+    integral is the plain ∫e dt while joint 1's unwinds under saturation."""
+    dut = JointPid(
+        [70.0, 70.0], [5.0, 0.0], [0.0, 0.0], anti_windup="back_calculation", tau_limit=10.0
+    )
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    for name, value in (("q", 0.0), ("v", 0.0), ("q_d", 1.0), ("v_d", 0.0)):
+        dut.GetInputPort(name).FixValue(context, [value, value])
+    simulator.AdvanceTo(2.0)
+    integral = dut.get_integral(context)
+    assert np.isfinite(integral).all()
+    assert integral[1] == pytest.approx(2.0, rel=1e-9)  # ∫ 1 rad dt over 2 s, not unwound
+    assert integral[0] == pytest.approx((10.0 - 70.0 + 5.0 * 0.1) / 5.0, rel=1e-6)

@@ -105,6 +105,11 @@ def test_saturation_clips_at_the_effort_limits_and_counts(mode):
     assert_allclose(dut.GetOutputPort("tau").Eval(context), [64, -64, 10, 64, -19, 5])
     assert_allclose(dut.GetOutputPort("tau_unsaturated").Eval(context), tau_q)
     assert dut.GetOutputPort("saturated_joints").Eval(context)[0] == 3.0
+    # the count is of the clipped joints (not of the others): 1 of 6, then none
+    dut.GetInputPort("tau_q").FixValue(context, [10.0, -70.0, 0.0, 0.0, 0.0, 0.0])
+    assert dut.GetOutputPort("saturated_joints").Eval(context)[0] == 1.0
+    dut.GetInputPort("tau_q").FixValue(context, np.zeros(6))
+    assert dut.GetOutputPort("saturated_joints").Eval(context)[0] == 0.0
     assert LWA4P_EFFORT_LIMITS == (64.0, 64.0, 64.0, 64.0, 19.0, 19.0)
 
 
@@ -125,6 +130,10 @@ def test_selection_is_a_parameter():
         (dict(mode="joint"), "mode='joint' needs joint_selection"),
         (dict(mode="joint", joint_selection=(2, 0, 0, 0, 0, 0)), "joint_selection"),
         (dict(damping=-0.1), "damping"),
+        (dict(damping=[0.01, 0.02]), "damping"),
+        (dict(mode="joint", joint_selection=(0, 1, 1, 0, 1)), "joint_selection"),
+        (dict(handover_time=-0.1), "handover_time"),
+        (dict(time_step=0.0), "time_step"),
     ],
 )
 def test_bad_arguments_raise_one_clear_error(kwargs, name):
@@ -209,3 +218,89 @@ def test_handover_is_bumpless_both_ways(mode):
     simulator.AdvanceTo(0.4)
     enabled.GetMutableData().set_value([0.0])
     assert_allclose(dut.GetOutputPort("tau").Eval(context), tau_q)
+
+
+def test_bad_projector_arguments_raise_one_clear_error():
+    with pytest.raises(AfpInputError, match=r"selection_projector: J_C must be 6 x n.*\(7, 6\)"):
+        selection_projector(np.ones((7, 6)))
+    with pytest.raises(AfpInputError, match="selection_projector: S_task"):
+        selection_projector(np.eye(6), (0, 0, 1))
+
+
+def test_projector_takes_any_number_of_joints_and_integer_input():
+    """A 7-joint arm (6 × 7 J_C) is a 7 × 7 projector; integers are read as numbers."""
+    J = np.random.default_rng(5).uniform(-0.6, 0.6, (6, 7))
+    S = selection_projector(J, S_NORMAL, 0.01)
+    assert S.shape == (7, 7)
+    assert_allclose(S @ S, S, atol=1e-10)
+    identity = [[int(i == j) for j in range(6)] for i in range(6)]
+    assert_allclose(selection_projector(identity, S_NORMAL, 0.0), np.diag(S_NORMAL), atol=1e-15)
+    assert selection_projector(identity, S_NORMAL, 0.0).dtype == np.float64
+    # nothing selected: the zero matrix, n × n
+    zero = selection_projector(J, (0,) * 6)
+    assert zero.shape == (7, 7) and not zero.any()
+
+
+def test_default_damping_is_a_hundredth():
+    """μ = 0.01 by default (in J_C's units), in the function and in the block."""
+    J = random_jacobian(2, 1e-4)
+    assert_allclose(selection_projector(J), selection_projector(J, S_NORMAL, 0.01), atol=0)
+    assert not np.allclose(selection_projector(J), selection_projector(J, S_NORMAL, 0.02))
+    tau_q, u_f = np.arange(1.0, 7.0), 3.0
+    taus = []
+    for kwargs in ({}, {"damping": 0.01}, {"damping": 0.02}):
+        dut = SelectionMixer(effort_limits=[1e6] * 6, **kwargs)
+        taus.append(dut.GetOutputPort("tau").Eval(mixer_context(dut, tau_q, u_f, J)).copy())
+    assert_allclose(taus[0], taus[1], atol=0)
+    assert not np.allclose(taus[0], taus[2])
+
+
+def test_undamped_singular_jacobian_falls_back_to_least_squares():
+    """μ = 0 at a singularity (rank 5): the solve is not positive definite; the result is
+    the least-squares one, finite, and the mix stays a projection."""
+    from afp_drake.controllers.selection_mixer import damped_solve
+
+    J = random_jacobian(6, 0.0)
+    rhs = J @ J.T @ np.random.default_rng(1).normal(size=(6, 2))  # in the range of J Jᵀ
+    x = damped_solve(J, np.zeros((6, 6)), rhs)
+    assert np.isfinite(x).all()
+    assert_allclose(J @ J.T @ x, rhs, atol=1e-9)
+    regular = random_jacobian(7)
+    rhs = np.random.default_rng(2).normal(size=(6, 3))
+    x = damped_solve(regular, np.zeros((6, 6)), rhs)
+    assert_allclose(regular @ regular.T @ x, rhs, atol=1e-9)
+
+
+@pytest.mark.parametrize("enabled, selects", [(0.5, False), (0.5001, True), (1.0, True)])
+def test_selection_is_on_strictly_above_one_half(enabled, selects):
+    dut = SelectionMixer("joint", effort_limits=[1e6] * 6, joint_selection=(1,) * 6)
+    context = mixer_context(dut, np.ones(6), np.full(6, 5.0))
+    dut.GetInputPort("selection_enabled").FixValue(context, [enabled])
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), 5.0 if selects else 1.0)
+
+
+def _fade_expected(s):
+    s = min(max(s, 0.0), 1.0)
+    return 1.0 - (10 * s**3 - 15 * s**4 + 6 * s**5)  # quintic smoothstep, 1 → 0
+
+
+def test_handover_fade_is_the_quintic_from_the_first_sample_and_ends_at_zero():
+    """Selected from t = 0 (contact at the start): the force branch fades in along the
+    quintic w(s) = 1 − (10s³ − 15s⁴ + 6s⁵), s = t / T, and is the plain mix from T on."""
+    from pydrake.systems.analysis import Simulator
+
+    T = 0.1
+    dut = SelectionMixer(
+        "joint", effort_limits=[1e6] * 6, joint_selection=(1,) * 6, handover_time=T
+    )
+    tau_q, u_f = np.ones(6), np.full(6, 5.0)
+    context = mixer_context(dut, tau_q, u_f)
+    simulator = Simulator(dut, context)
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), tau_q)  # t = 0: no step
+    for s in (0.25, 0.5, 0.75, 1.0, 1.5, 3.0):
+        simulator.AdvanceTo(s * T + 1e-4)
+        w = _fade_expected(context.get_time() / T)  # counted from the switch at t = 0
+        expected = u_f + w * (tau_q - u_f)
+        got = dut.GetOutputPort("tau").Eval(context)
+        assert_allclose(got, expected, atol=2e-3 * 4.0, err_msg=f"s = {s}")
+    assert_allclose(dut.GetOutputPort("tau").Eval(context), u_f, atol=0)

@@ -7,8 +7,9 @@ For each module of TARGETS, a scratch copy of the working tree gets a `[tool.mut
 section naming that module and its tests; `mutmut run` mutates it and runs those tests on
 every mutant. The score of a module is killed / (all − equivalent), the equivalent
 mutants being those listed in docs/mutation.md (a mutant that changes no behaviour, with
-the reason). Prints a table of scores and every survivor that is not listed; exits 1 if
-a module scores under 90 %. Not part of `make test` (about 20 minutes here).
+the reason) and those of a kind that changes no behaviour (EQUIVALENT_KINDS, recognised
+from the mutant's diff). Prints a table of scores and every survivor that is not
+listed; exits 1 if a module scores under 90 %. Not part of `make test` (about 20 minutes here).
 """
 
 from __future__ import annotations
@@ -42,7 +43,11 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/controllers/test_perturbation_source.py",
     ),
     "afp_drake/cell/ft_sensor.py": ("tests/test_ft_sensor_wrench.py", "tests/test_cell.py"),
-    "afp_drake/runs/metrics.py": ("tests/test_metrics.py", "tests/test_metrics_two_courses.py"),
+    "afp_drake/runs/metrics.py": (
+        "tests/test_metrics.py",
+        "tests/test_metrics_two_courses.py",
+        "tests/test_metrics_edges.py",
+    ),
 }
 
 
@@ -51,6 +56,49 @@ def equivalent_mutants() -> set[str]:
     if not LIST.exists():
         return set()
     return set(re.findall(r"^\|\s*`([^`]+__mutmut_\d+)`", LIST.read_text(), re.M))
+
+
+#: Kinds of mutant that change no behaviour, recognised from the mutant's diff (so that
+#: the list survives renumbering): (name, why, test on the removed and added lines).
+EQUIVALENT_KINDS = (
+    (
+        "cache description",
+        "the text of a cache entry's description (shown only in Drake's diagnostics)",
+        lambda minus, plus: "description=" in minus and "description=" in plus,
+    ),
+    (
+        "coarser prerequisites",
+        "prerequisites_of_calc removed: the output then depends on all sources, the same "
+        "value recomputed more often",
+        lambda minus, plus: (
+            "prerequisites_of_calc=" in minus and "prerequisites_of_calc=" not in plus
+        ),
+    ),
+    (
+        "NaN spelling",
+        'float("nan") written float("NAN"): the same NaN',
+        lambda minus, plus: 'float("nan")' in minus and 'float("NAN")' in plus,
+    ),
+    (
+        "floating-point warning state",
+        "np.errstate's setting: only whether numpy warns, not the value",
+        lambda minus, plus: "np.errstate(" in minus and "np.errstate(" in plus,
+    ),
+)
+
+
+def equivalent_kind(copy: Path, name: str) -> str | None:
+    """The EQUIVALENT_KINDS entry a survivor's diff matches, if any."""
+    mutmut = Path(sys.executable).with_name("mutmut")
+    diff = subprocess.run(
+        [str(mutmut), "show", name], cwd=copy, capture_output=True, text=True
+    ).stdout.splitlines()
+    minus = "\n".join(x for x in diff if x.startswith("-") and not x.startswith("---"))
+    plus = "\n".join(x for x in diff if x.startswith("+") and not x.startswith("+++"))
+    for kind, _, matches in EQUIVALENT_KINDS:
+        if minus and matches(minus, plus):
+            return kind
+    return None
 
 
 def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
@@ -85,10 +133,12 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
         tail = (done.stdout + done.stderr).strip().replace("\r", "\n").splitlines()[-5:]
         raise RuntimeError(f"mutmut did not finish {module}: " + " / ".join(tail))
     survivors = sorted(k for k, c in codes.items() if c == 0)
+    kinds = {name: equivalent_kind(copy, name) for name in survivors}
     return {
         "total": len(codes),
         "killed": sum(1 for c in codes.values() if c not in (0, None)),
-        "survivors": survivors,
+        "survivors": [name for name in survivors if kinds[name] is None],
+        "equivalent_by_kind": [name for name in survivors if kinds[name] is not None],
         "seconds": seconds,
     }
 
@@ -110,7 +160,7 @@ def main() -> int:
     try:
         for module, tests in chosen.items():
             r = run_module(module, tests, workdir)
-            listed = [s for s in r["survivors"] if s in equivalent]
+            listed = [s for s in r["survivors"] if s in equivalent] + r["equivalent_by_kind"]
             open_ = [s for s in r["survivors"] if s not in equivalent]
             scored = r["total"] - len(listed)
             score = r["killed"] / scored if scored else 1.0
