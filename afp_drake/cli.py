@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "afp_drake.runs.simulate",
     "afp_drake.runs.schema",
     "afp_drake.runs.reproduce",
+    "afp_drake.runs.claims",
     "afp_drake.runs.sweep",
     "afp_drake.runs.press",
     "afp_drake.runs.graph",

@@ -243,3 +243,36 @@ def test_per_course_rows_name_each_course_and_go_on_past_one_without_contact():
     assert rows[2]["force_rmse_pct"] == pytest.approx(30.0)
     s.course_names = None
     assert [r["course"] for r in summarize(s)["per_course"]] == ["0", "1", "2"]
+
+
+def test_settling_per_axis_is_each_axis_within_its_own_band_from_the_start():
+    """The paper's Figure 11 reading: x, y, z each within max(2 % of its own initial
+    error, 0.25 mm); an axis that starts without error is settled while it stays in the
+    floor band."""
+    s = signals(1000)
+    e = np.zeros((1000, 3))
+    t = s.t
+    e[:, 0] = 0.02 * np.exp(-t / 0.05)  # 20 mm → band 0.4 mm: ln(50) · 0.05 = 0.196 s
+    e[:, 1] = np.where(t < 0.5, 1e-4, 4e-4)  # starts at 0.1 mm, leaves the 0.25 mm floor
+    e[:, 2] = -0.01 * np.exp(-t / 0.01)  # 10 mm, negative → band 0.2 → floor 0.25 mm
+    s.p_contact = s.p_desired + e
+    out = summarize(s)
+    x, y, z = out["settling_axis_s"]
+    assert x == pytest.approx(0.05 * np.log(0.02 / 0.0004), abs=1.5e-3)
+    assert np.isnan(y)  # outside its band at the end of the window
+    assert z == pytest.approx(0.01 * np.log(0.01 / 0.00025), abs=1.5e-3)
+
+
+def test_position_overshoot_per_axis_is_past_zero_against_the_initial_error():
+    s = signals(1000)
+    t = s.t
+    e = np.zeros((1000, 3))
+    e[:, 0] = 0.01 * np.exp(-t / 0.05) * np.cos(t / 0.05)  # rings past zero
+    e[:, 2] = -0.004 * np.exp(-t / 0.02)  # no overshoot
+    s.p_contact = s.p_desired + e
+    x, y, z = summarize(s)["overshoot_axis_pct"]
+    expected = 100.0 * np.max(-e[:, 0]) / 0.01
+    assert expected > 1.0
+    assert x == pytest.approx(expected)
+    assert np.isnan(y)  # starts within the floor: no initial error to overshoot
+    assert z == 0.0

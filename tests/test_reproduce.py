@@ -73,3 +73,46 @@ def test_rmse_bars_axis_is_never_inverted(tmp_path, monkeypatch, values):
         assert any("no run reached contact" in t.get_text() for t in saved["ax"].texts)
     else:
         assert saved["scale"] == "log" and bottom <= 7.9e-2 < 6.4 <= top
+
+
+def test_claims_are_read_from_the_runs_summaries(short_reproduce):
+    """claims.md / claims.csv come from the summaries: every 'ours' is a summary's figure,
+    and changing a summary changes the row."""
+    from afp_drake.runs.claims import claims
+
+    out, rows = short_reproduce
+    with open(out / "claims.csv") as f:
+        table = {r["id"]: r for r in csv.DictReader(f)}
+    assert (out / "claims.md").read_text().count("\n| ") >= len(table)
+    by = {(r["test"], r["controller"]): r for r in rows}
+    nn1 = by[(1, "pid-nn")]
+    assert float(table["II.nn.t1"]["ours_value"]) == pytest.approx(nn1["rmse_xyz_m"] * 1e3)
+    cut = 100 * (1 - by[(3, "pid-nn")]["rmse_xyz_m"] / by[(3, "pid")]["rmse_xyz_m"])
+    assert float(table["II.nn.t3"]["ours_value"]) == pytest.approx(cut)
+    assert table["II.nn.t3"]["verdict"] == ("met" if cut >= 96.0 else "not met")
+    # The same rows from edited summaries: the verdict follows the number.
+    edited = [dict(r) for r in rows]
+    for r in edited:
+        if (r["test"], r["controller"]) == (1, "pid-nn"):
+            r["rmse_xyz_m"] = 1e-3  # 1 mm: above the paper's 0.2573 mm
+    again = {c["id"]: c for c in claims(edited)}
+    assert again["II.nn.t1"]["ours_value"] == pytest.approx(1.0)
+    assert again["II.nn.t1"]["verdict"] == "not met"
+    for r in edited:
+        if (r["test"], r["controller"]) == (1, "pid-nn"):
+            r["rmse_xyz_m"] = 1e-4
+    assert {c["id"]: c for c in claims(edited)}["II.nn.t1"]["verdict"] == "met"
+    # Runs that are not there are said to be missing, not invented.
+    assert table["II.literal"]["verdict"] == "not comparable"
+    assert "no paper-literal run" in table["II.literal"]["why"]
+
+
+def test_readme_claims_table_is_generated_from_the_committed_summaries():
+    import json
+    from pathlib import Path
+
+    from afp_drake.runs.claims import claims, claims_markdown, readme_block
+
+    root = Path(__file__).resolve().parents[1]
+    rows = json.loads((root / "docs" / "reproduce_summaries.json").read_text())
+    assert readme_block(root / "README.md") == claims_markdown(claims(rows))

@@ -129,6 +129,30 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
         )
         if n
         else np.nan,
+        # The paper's way (its Figure 11): per axis x, y, z, from the start, each within
+        # max(2 % of that axis's initial error, 0.25 mm); same window as settling_time_s.
+        "settling_axis_s": [
+            settling_time(
+                s.t[:end_of_first],
+                np.abs(e_axis[:end_of_first]),
+                max(settle_fraction * abs(e_axis[0]), settle_floor),
+            )
+            for e_axis in (s.p_contact - s.p_desired).T
+        ]
+        if n
+        else [np.nan] * 3,
+        # Per axis: how far the error went past zero, opposite its initial sign, in % of
+        # that initial error (axes that start within the 0.25 mm floor: null).
+        "overshoot_axis_pct": [
+            float(
+                100.0
+                * max(0.0, np.max(-np.sign(e_axis[0]) * e_axis[:end_of_first]))
+                / abs(e_axis[0])
+            )
+            if n and abs(e_axis[0]) > settle_floor
+            else np.nan
+            for e_axis in (s.p_contact - s.p_desired).T
+        ],
         "torque_saturation_steps": int(np.count_nonzero(np.asarray(s.saturated) > 0)),
         # in the contact phase, each time contact is lost
         "contact_losses": count_rising(phase & ~contact),

@@ -328,7 +328,12 @@ def comparison_figures(rows: list[dict], out_dir: str | Path) -> list[Path]:
         logs = {}
         for r in rows:
             folder = Path(r.get("folder", ""))
-            if r.get("scenario") == "II" and r["test"] == test and (folder / "log.npz").exists():
+            if (
+                r.get("scenario") == "II"
+                and r["test"] == test
+                and r["controller"] in CONTROLLER_LABEL
+                and (folder / "log.npz").exists()
+            ):
                 logs[r["controller"]] = dict(np.load(folder / "log.npz"))
         if not logs:
             continue

@@ -3,8 +3,10 @@
 Scenario II, tests 1-3, PID/PI against PID/PI + NN with the same gains, the paper's and
 the tuned baseline's (controller presets pid, pid-nn, pid-tuned, pid-tuned-nn), and Scenario I
 (T1-T6 in one run) for both controllers. Each run writes its own folder under
-DIR/runs/; DIR gets table.md, table.csv, rmse_bars.png (paper Figure 25) and
-compare_test1…3.png (PID/PI and PID/PI + NN on the same axes, Figures 19–24).
+DIR/runs/; DIR gets table.md, table.csv, claims.md and claims.csv (each claim of the
+paper beside our figure, afp_drake.runs.claims), rmse_bars.png (paper Figure 25) and
+compare_test1…3.png (PID/PI and PID/PI + NN on the same axes, Figures 19–24). Two runs
+are variants for the claims: the paper's controller as written and Theorem 1's rule.
 `--jobs N` runs the independent simulations in N processes.
 """
 
@@ -19,7 +21,40 @@ from pathlib import Path
 from afp_drake.errors import AfpInputError
 from afp_drake.runs.config import preset
 
-#: (scenario, test, controller) of every run, in table order.
+#: Runs that are not presets, for the paper's claims (claims.md): name → (the preset
+#: controller it starts from, the fields it changes).
+VARIANTS = {
+    # The controller as the paper gives it (docs/design.md §3): the selection over joints,
+    # the force PI's diag(90, 90, 60, 60, 60, 60) / 0.2 per joint, α = β = 0.5.
+    "pid-nn-paper-literal": (
+        "pid-nn",
+        {
+            "controller.selection_mode": "joint",
+            "controller.force_pi.kp": [90.0, 90.0, 60.0, 60.0, 60.0, 60.0],
+            "controller.force_pi.ki": [0.2] * 6,
+            "controller.nn_position.learning_rate": 0.5,
+            "controller.nn_force.learning_rate": [0.5] * 6,
+            "controller.nn_force.output_gain": [10.0] * 6,
+            "controller.nn_force.error_clip": [2.0] * 6,
+        },
+    ),
+    # Scenario I with the paper's start: q_d on the course from t = 0 (no touch-down from a
+    # stand-off), first course only (its settling is the claim).
+    "pid-nn-paper-start": (
+        "pid-nn",
+        {"trajectory.touchdown_standoff": 0.0, "scenario.courses": ["T1"]},
+    ),
+    # Theorem 1's update law (docs/design.md §3.7) in both nets, the rest as pid-nn.
+    "pid-nn-lyapunov": (
+        "pid-nn",
+        {
+            "controller.nn_position.update_rule": "lyapunov",
+            "controller.nn_force.update_rule": "lyapunov",
+        },
+    ),
+}
+
+#: (scenario, test, controller or variant) of every run, in table order.
 RUNS = tuple(
     [
         ("II", test, ctrl)
@@ -27,7 +62,19 @@ RUNS = tuple(
         for ctrl in ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn")
     ]
     + [("I", 1, ctrl) for ctrl in ("pid", "pid-nn")]
+    + [("I", 1, "pid-nn-paper-start")]
+    + [("II", 1, "pid-nn-paper-literal"), ("II", 3, "pid-nn-lyapunov")]
 )
+
+
+def run_config(scenario: str, test: int, controller: str):
+    """The configuration of one reproduce run: a preset, or a VARIANTS entry over one."""
+    if controller not in VARIANTS:
+        return preset(scenario, test, controller)
+    from afp_drake.runs.resolve import with_values
+
+    base, changes = VARIANTS[controller]
+    return with_values(preset(scenario, test, base), changes, f"reproduce {controller}")
 
 
 def run_name(scenario: str, test: int, controller: str) -> str:
@@ -42,7 +89,7 @@ def _one(job: tuple) -> dict:
     scenario, test, controller, out, duration = job
     from afp_drake.runs.simulate import run_simulation
 
-    config = preset(scenario, test, controller)
+    config = run_config(scenario, test, controller)
     if duration:
         config.scenario.duration = duration
     t0 = time.perf_counter()
@@ -74,7 +121,10 @@ def reproduce(out_dir: str | Path, jobs: int = 1, duration: float = 0.0) -> list
     else:
         rows = [_one(w) for w in work]
     write_tables(rows, out)
+    from afp_drake.runs.claims import write_claims
     from afp_drake.runs.plots import comparison_figures, rmse_bars
+
+    write_claims(rows, out)
 
     rmse_bars([r for r in rows if "rmse_xyz_m" in r], out / "rmse_bars.png")
     comparison_figures(rows, out)
@@ -159,6 +209,7 @@ def _run_cli(args: argparse.Namespace) -> int:
     rows = reproduce(args.out, args.jobs, args.duration)
     print((Path(args.out) / "table.md").read_text().replace("&nbsp;", " "))
     print(f"table: {Path(args.out) / 'table.md'}, {Path(args.out) / 'table.csv'}")
+    print(f"claims: {Path(args.out) / 'claims.md'}, {Path(args.out) / 'claims.csv'}")
     print(f"figure: {Path(args.out) / 'rmse_bars.png'}")
     return 0 if all(r.get("completed", True) for r in rows) else 1
 

@@ -112,6 +112,9 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
         course_names=[seg.path.name for seg in handles.trajectory.reference.course_segments()],
     )
     out = summarize(signals)
+    for net in ("nn_position", "nn_force"):  # Theorem 1: the weights stay bounded
+        if f"{net}_weight_norm" in log:
+            out[f"{net}_weight_norm_max"] = float(np.max(log[f"{net}_weight_norm"]))
     out["log_finite"] = bool(all(np.isfinite(v).all() for v in log.values()))
     out["initial_error_m"] = handles.initial_error_m
     return out
