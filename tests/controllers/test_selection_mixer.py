@@ -104,6 +104,7 @@ def test_saturation_clips_at_the_effort_limits_and_counts(mode):
     context = mixer_context(dut, tau_q, 0.0 if mode == "task" else np.zeros(6), J)
     assert_allclose(dut.GetOutputPort("tau").Eval(context), [64, -64, 10, 64, -19, 5])
     assert_allclose(dut.GetOutputPort("tau_unsaturated").Eval(context), tau_q)
+    assert dut.GetOutputPort("saturated_joints").size() == 1
     assert dut.GetOutputPort("saturated_joints").Eval(context)[0] == 3.0
     # the count is of the clipped joints (not of the others): 1 of 6, then none
     dut.GetInputPort("tau_q").FixValue(context, [10.0, -70.0, 0.0, 0.0, 0.0, 0.0])
@@ -265,6 +266,14 @@ def test_undamped_singular_jacobian_falls_back_to_least_squares():
     x = damped_solve(J, np.zeros((6, 6)), rhs)
     assert np.isfinite(x).all()
     assert_allclose(J @ J.T @ x, rhs, atol=1e-9)
+    # A first row of zeros (a direction the contact Jacobian does not move): LAPACK stops
+    # at the first minor (info = 1); the fallback still solves.
+    J0 = random_jacobian(8)
+    J0[0] = 0.0
+    rhs = J0 @ J0.T @ np.random.default_rng(3).normal(size=(6, 2))
+    x = damped_solve(J0, np.zeros((6, 6)), rhs)
+    assert np.isfinite(x).all()
+    assert_allclose(J0 @ J0.T @ x, rhs, atol=1e-9)
     regular = random_jacobian(7)
     rhs = np.random.default_rng(2).normal(size=(6, 3))
     x = damped_solve(regular, np.zeros((6, 6)), rhs)
