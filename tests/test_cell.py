@@ -270,8 +270,12 @@ def test_sensor_noise_is_seeded_gaussian(plate_stl):
     a, b, c = run(1), run(1), run(2)
     assert_allclose(a, b)
     assert not np.allclose(a, c)
-    # x and y are pure noise here (no tangential force): std close to 0.2 N.
+    # x and y are pure noise here (no tangential force): std close to 0.2 N, zero mean,
+    # and each axis its own draw.
     assert np.std(a[:, 0]) == pytest.approx(0.2, rel=0.15)
+    assert np.std(a[:, 1]) == pytest.approx(0.2, rel=0.15)
+    assert abs(np.mean(a[:, 0])) < 4 * 0.2 / np.sqrt(len(a))
+    assert abs(np.corrcoef(a[:, 0], a[:, 1])[0, 1]) < 0.2
 
 
 def test_sensor_torque_noise_is_zero_mean_gaussian_on_the_moment_only(plate_stl):
@@ -291,6 +295,7 @@ def test_sensor_torque_noise_is_zero_mean_gaussian_on_the_moment_only(plate_stl)
     for axis in range(3, 6):
         assert np.std(noise[:, axis]) == pytest.approx(0.05, rel=0.15)
         assert abs(np.mean(noise[:, axis])) < 4 * 0.05 / np.sqrt(len(noise))
+    assert abs(np.corrcoef(noise[:, 3], noise[:, 4])[0, 1]) < 0.2  # independent axes
 
 
 @pytest.mark.parametrize(

@@ -493,6 +493,9 @@ def _run_cli(args: argparse.Namespace) -> int:
     table = write_claims(rows, args.source)
     if args.readme:
         update_readme(args.readme, claims_markdown(table))
+    if args.keep_summaries:  # the summaries the README's table is made from (a test checks)
+        kept = [{k: v for k, v in r.items() if k != "folder"} for r in rows]
+        Path(args.keep_summaries).write_text(json.dumps(kept, indent=1, default=str) + "\n")
     print(claims_markdown(table))
     return 0
 
@@ -505,4 +508,10 @@ def register_cli(subparsers) -> None:
     )
     p.add_argument("--from", dest="source", required=True, help="a reproduce --out folder")
     p.add_argument("--readme", default="", help="also rewrite this README's claims table")
+    p.add_argument(
+        "--keep-summaries",
+        default="",
+        help="also copy the summaries to this JSON file (docs/reproduce_summaries.json: the "
+        "README's table is checked against it)",
+    )
     p.set_defaults(func=_run_cli)
