@@ -115,7 +115,9 @@ def test_inertia_compensation_without_the_tools_inertia_is_one_clear_error():
     from pydrake.systems.framework import DiagramBuilder
 
     cell = add_afp_cell(DiagramBuilder(), CellConfig())
-    with pytest.raises(AfpInputError, match="^inertia_compensation needs the tool's spatial inertia M_SSo_S$"):
+    with pytest.raises(
+        AfpInputError, match="^inertia_compensation needs the tool's spatial inertia M_SSo_S$"
+    ):
         ForceTorqueSensor(
             cell.plant,
             cell.ft_weld,

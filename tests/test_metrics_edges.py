@@ -129,6 +129,7 @@ def test_tiny_runs_are_summarised_without_error(n):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         out = summarize(s)
+    assert len(out["settling_axis_s"]) == 3 and len(out["overshoot_axis_pct"]) == 3
     if n == 0:
         assert np.isnan(out["settling_time_s"]) and np.isnan(out["initial_error_m"])
     else:
@@ -154,6 +155,9 @@ def test_settling_band_is_from_the_initial_error_and_the_window_from_the_first_c
     out = summarize(s)
     assert out["initial_error_m"] == pytest.approx(0.05)
     assert out["settling_time_s"] == pytest.approx(0.1)
+    err_y[700] = 0.01  # a blip late in the first course: settled only after it
+    s.p_contact = s.p_desired + err_y[:, None] * np.array([0.0, 1.0, 0.0])
+    assert summarize(s)["settling_time_s"] == pytest.approx(0.701)
 
 
 def test_diverged_network_and_saturation_are_reported():
@@ -175,7 +179,7 @@ def test_force_peak_window_its_edges_and_its_time():
     contact = (t >= 0.2) & (t < 0.9)
     f = np.where(contact, 10.0, 0.0)
     f[5] = 30.0  # before the first contact
-    f[95] = 40.0  # after the roller left (a reading that is not contact)
+    f[90] = 40.0  # the first sample after the roller left (a reading that is not contact)
     f[89] = 13.0  # the last contact sample
     assert force_peak(t, f, on, contact) == pytest.approx((13.0, 0.89))
     f[40] = 14.0  # exactly after_s = 0.2 s after the first contact (0.2 s)
@@ -187,6 +191,10 @@ def test_force_peak_window_its_edges_and_its_time():
     f2 = np.where(contact, 10.0, 0.0)
     f2[int(round((0.2 + 0.15) / 0.01))] = 16.0
     assert force_peak(t, f2, on, contact)[0] == pytest.approx(10.0)
+    # with no landing skipped, the very first contact sample counts
+    f4 = np.where(contact, 10.0, 0.0)
+    f4[20] = 17.0
+    assert force_peak(t, f4, on, contact, after_s=0.0) == pytest.approx((17.0, 0.2))
     # first contact late in the window: the landing is skipped from that contact
     late = contact & (t >= 0.5)
     f3 = np.where(late, 10.0, 0.0)
@@ -276,3 +284,16 @@ def test_position_overshoot_per_axis_is_past_zero_against_the_initial_error():
     assert x == pytest.approx(expected)
     assert np.isnan(y)  # starts within the floor: no initial error to overshoot
     assert z == 0.0
+    e[0, 1] = 2.5e-4  # exactly at the floor: still no initial error to speak of
+    s.p_contact = s.p_desired + e
+    assert np.isnan(summarize(s)["overshoot_axis_pct"][1])
+
+
+def test_durations_are_counted_in_samples_times_the_period_from_any_start_time():
+    s = signals(1000, t0=50.0)
+    s.in_contact = s.in_contact.copy()
+    s.in_contact[100:150] = True  # a touch before the course (starts at 0.2 s)
+    out = summarize(s)
+    assert out["contact_phase_s"] == pytest.approx(0.7)  # 0.3 s → 1.0 s
+    assert out["pre_course_contact_s"] == pytest.approx(0.05)
+    assert out["first_contact_s"] == pytest.approx(50.3)
