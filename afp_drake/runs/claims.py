@@ -141,22 +141,33 @@ def _scenario_one(t: _Table) -> None:
         _upper(ours, 0.1),
         "the error's norm instead of each axis; same band and window",
     )
-    over = [_num(x) for x in r.get("overshoot_axis_pct", [math.nan] * 3)]
-    finite = [o for o in over if math.isfinite(o)]
-    worst_over = max(finite) if finite else math.nan
-    t.add(
-        "I.overshoot",
-        where,
-        "minimal overshoot (of the position, per axis)",
-        f"minimal (read: ≤ {MINIMAL_OVERSHOOT_PCT:g} %)",
-        worst_over,
-        "% of the initial error",
-        _upper(worst_over, MINIMAL_OVERSHOOT_PCT),
-        "axes that start with an error (> 0.25 mm): "
-        + ", ".join(
-            f"{a} {_fmt(o, 3)}" for a, o in zip("xyz", over, strict=True) if math.isfinite(o)
-        ),
-    )
+    for run, start in (
+        (r, "our start"),
+        (_find(t.runs, "I", 1, "pid-nn-paper-start"), "the paper's start, T1"),
+    ):
+        if run is None:
+            continue
+        over = [_num(x) for x in run.get("overshoot_axis_pct", [math.nan] * 3)]
+        finite = [o for o in over if math.isfinite(o)]
+        worst_over = max(finite) if finite else math.nan
+        t.add(
+            f"I.overshoot.{run['controller']}",
+            where,
+            f"minimal overshoot (of the position, per axis; {start})",
+            f"minimal (read: ≤ {MINIMAL_OVERSHOOT_PCT:g} %)",
+            worst_over,
+            "% of the initial error",
+            _upper(worst_over, MINIMAL_OVERSHOOT_PCT),
+            "axes that start with an error (> 0.25 mm): "
+            + ", ".join(
+                f"{a} {_fmt(o, 3)}" for a, o in zip("xyz", over, strict=True) if math.isfinite(o)
+            )
+            + (
+                "; q_d first goes to the touch-down stand-off (5 mm along the normal) from a start 4.4 mm above along z"
+                if run is r
+                else ""
+            ),
+        )
     courses = [c for c in r.get("per_course", []) if c.get("contact")]
     worst_f = max((_num(c["force_rmse_pct"]) for c in courses), default=math.nan)
     t.add(
@@ -194,18 +205,25 @@ def _scenario_one(t: _Table) -> None:
         _upper(phi, NEAR_90_DEG),
         "contact phase, tool axis against the planned surface normal",
     )
-    f_over = _num(r.get("force_overshoot_pct"))
-    t.add(
-        "I.force.overshoot",
-        "§5.1, Fig. 14",
-        "a slight force overshoot at the start, then 10 N held",
-        f"slight (read: ≤ {SLIGHT_FORCE_OVERSHOOT_PCT:g} %)",
-        f_over,
-        "% of f_d, max(f − f_d)",
-        _upper(f_over, SLIGHT_FORCE_OVERSHOOT_PCT),
-        "largest contact force over f_d in the contact phase (mean "
-        f"{_fmt(_num(r.get('force_mean_n')), 4)} N); each of the six landings counts",
-    )
+    for run, start in (
+        (r, "T1–T6, our start"),
+        (_find(t.runs, "I", 1, "pid-nn-paper-start"), "T1, the paper's start"),
+    ):
+        if run is None:
+            continue
+        f_over = _num(run.get("force_overshoot_pct"))
+        t.add(
+            f"I.force.overshoot.{run['controller']}",
+            "§5.1, Fig. 14",
+            f"a slight force overshoot at the start, then 10 N held ({start})",
+            f"slight (read: ≤ {SLIGHT_FORCE_OVERSHOOT_PCT:g} %)",
+            f_over,
+            "% of f_d, max(f − f_d)",
+            _upper(f_over, SLIGHT_FORCE_OVERSHOOT_PCT),
+            "largest contact force over f_d in the contact phase (mean "
+            f"{_fmt(_num(run.get('force_mean_n')), 4)} N)"
+            + ("; each of the six landings counts" if run is r else ""),
+        )
 
 
 def _pid_baseline(t: _Table) -> None:
