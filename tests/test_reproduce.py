@@ -14,11 +14,12 @@ from afp_drake.runs.plots import rmse_bars
 @pytest.fixture(scope="module")
 def short_reproduce(tmp_path_factory, monkeypatch_module):
     out = tmp_path_factory.mktemp("reproduce")
-    # Scenario II only, 2.5 s each: the approach and the touch (the full set is make reproduce).
+    # Scenario II only, 3.2 s each: the approach and 0.6 s on the course (the full set is
+    # make reproduce).
     monkeypatch_module.setattr(
         reproduce_module, "RUNS", tuple(("II", t, c) for t in (1, 3) for c in ("pid", "pid-nn"))
     )
-    return out, reproduce_module.reproduce(out, jobs=2, duration=2.5)
+    return out, reproduce_module.reproduce(out, jobs=2, duration=3.2)
 
 
 @pytest.fixture(scope="module")
@@ -86,9 +87,10 @@ def test_claims_are_read_from_the_runs_summaries(short_reproduce):
     assert (out / "claims.md").read_text().count("\n| ") >= len(table)
     by = {(r["test"], r["controller"]): r for r in rows}
     nn1 = by[(1, "pid-nn")]
+    assert np.isfinite(nn1["rmse_xyz_m"]), "the short runs reach the course"
     assert float(table["II.nn.t1"]["ours_value"]) == pytest.approx(nn1["rmse_xyz_m"] * 1e3)
     cut = 100 * (1 - by[(3, "pid-nn")]["rmse_xyz_m"] / by[(3, "pid")]["rmse_xyz_m"])
-    assert float(table["II.nn.t3"]["ours_value"]) == pytest.approx(cut)
+    assert float(table["II.nn.t3"]["ours_value"]) == pytest.approx(cut, nan_ok=True)  # PID: later
     assert table["II.nn.t3"]["verdict"] == ("met" if cut >= 96.0 else "not met")
     # The same rows from edited summaries: the verdict follows the number.
     edited = [dict(r) for r in rows]
