@@ -19,6 +19,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
+from afp_drake.cell import ft_kernel
 from afp_drake.errors import AfpInputError
 
 
@@ -105,7 +106,11 @@ class ForceTorqueSensor(LeafSystem):
         p_SToolcm: np.ndarray,
         config: FtSensorConfig | None = None,
         M_SSo_S: np.ndarray | None = None,
+        compiled: bool = True,
     ):
+        """compiled: an ideal sensor (no noise, filter or delay) computes its reading and
+        outputs with the kernel `ft_kernel.ft_measurement` (default); False, or any
+        processing, runs the numpy reference."""
         super().__init__()
         self._config = config or FtSensorConfig()
         self._config.validate()
@@ -140,9 +145,23 @@ class ForceTorqueSensor(LeafSystem):
             )
         self._tool_mass = float(tool_mass)
         self._mc = self._tool_mass * self._p_SCm  # the tool's first moment of mass, kg·m
+        self._compiled = bool(compiled) and not self._config.any_processing()
+        if self._compiled:
+            self._kernel_constants = (
+                np.ascontiguousarray(self._R_BS),
+                np.asarray(self._weight_W, dtype=float),
+                self._p_SCm,
+                self._config.inertia_compensation,
+                np.ascontiguousarray(self._M) if self._config.inertia_compensation else np.eye(6),
+                self._mc,
+            )
+        size = ft_kernel.SIZE if self._compiled else 15
         self._measurement = self.DeclareCacheEntry(
             "measurement",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(15)), calc=self._calc_cache),
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(size)),
+                calc=self._calc_cache_compiled if self._compiled else self._calc_cache,
+            ),
             {self.all_sources_ticket()},
         )
 
@@ -162,10 +181,25 @@ class ForceTorqueSensor(LeafSystem):
             )
             self._rng = self.DeclareAbstractState(AbstractValue.Make(np.random.default_rng(c.seed)))
             self.DeclarePeriodicUnrestrictedUpdateEvent(c.period, 0.0, self._update)
-        self.DeclareVectorOutputPort("wrench_S", 6, self._calc_wrench_S)
-        self.DeclareVectorOutputPort("wrench_W", 6, self._calc_wrench_W)
-        self.DeclareVectorOutputPort("force_magnitude", 1, self._calc_magnitude)
-        self.DeclareVectorOutputPort("normal_force", 1, self._calc_normal)
+        if self._compiled:
+            m = self._measurement
+            self.DeclareVectorOutputPort(
+                "wrench_S", 6, lambda c, o: o.SetFromVector(m.Eval(c)[ft_kernel.WRENCH_S])
+            )
+            self.DeclareVectorOutputPort(
+                "wrench_W", 6, lambda c, o: o.SetFromVector(m.Eval(c)[ft_kernel.WRENCH_W])
+            )
+            self.DeclareVectorOutputPort(
+                "force_magnitude", 1, lambda c, o: o.SetAtIndex(0, m.Eval(c)[ft_kernel.MAGNITUDE])
+            )
+            self.DeclareVectorOutputPort(
+                "normal_force", 1, lambda c, o: o.SetAtIndex(0, m.Eval(c)[ft_kernel.NORMAL])
+            )
+        else:
+            self.DeclareVectorOutputPort("wrench_S", 6, self._calc_wrench_S)
+            self.DeclareVectorOutputPort("wrench_W", 6, self._calc_wrench_W)
+            self.DeclareVectorOutputPort("force_magnitude", 1, self._calc_magnitude)
+            self.DeclareVectorOutputPort("normal_force", 1, self._calc_normal)
 
     @property
     def inertia_compensation(self) -> bool:
@@ -206,6 +240,32 @@ class ForceTorqueSensor(LeafSystem):
             out[:3] += MA[3:] + _cross(w, _cross(w, self._mc))
             out[3:] += MA[:3] + _cross(w, self._I_S @ w)
         return out
+
+    def _calc_cache_compiled(self, context: Context, value) -> None:
+        R_BS, weight_W, p_SCm, inertia, M, mc = self._kernel_constants
+        body = self._body_index
+        if inertia:
+            w_W = self._velocities_port.Eval(context)[body].rotational()
+            A_W = self._accelerations_port.Eval(context)[body].get_coeffs()
+        else:
+            w_W = A_W = np.zeros(6)
+        has_normal = self._normal_port.HasValue(context)
+        value.set_value(
+            ft_kernel.ft_measurement(
+                self._reaction_port.Eval(context)[self._joint_index].get_coeffs(),
+                self._poses_port.Eval(context)[body].rotation().matrix(),
+                R_BS,
+                weight_W,
+                p_SCm,
+                inertia,
+                w_W,
+                A_W,
+                M,
+                mc,
+                self._normal_port.Eval(context) if has_normal else weight_W,
+                has_normal,
+            )
+        )
 
     def _calc_cache(self, context: Context, value) -> None:
         out = value.get_mutable_value()

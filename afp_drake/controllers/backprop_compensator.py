@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, State, ValueProducer
 
+from afp_drake.controllers import kernels
 from afp_drake.controllers import neural_net as nn
 from afp_drake.controllers._common import (
     ArrayLike,
@@ -141,6 +142,7 @@ class BackpropCompensator(ParameterizedSystem):
         gain_hidden: ArrayLike = 1.0,
         leakage: ArrayLike = 0.0,
         error_clip: ArrayLike = np.inf,
+        compiled: bool = True,
     ) -> None:
         """
         Args:
@@ -165,6 +167,9 @@ class BackpropCompensator(ParameterizedSystem):
                 offset) the unclipped step drives the nets into saturation, where
                 o(1 − o) → 0 and they cannot unlearn; the clip bounds how fast they learn
                 without changing the law for small errors.
+            compiled: with the "backprop" rule, run the forward pass and the learning
+                step as the compiled kernels of kernels.py (the default); False runs the
+                numpy reference below (the "lyapunov" rule always does).
         """
         super().__init__()
         owner = type(self).__name__
@@ -177,6 +182,7 @@ class BackpropCompensator(ParameterizedSystem):
         self._time_step = as_time_step(owner, time_step)
         self._activation = as_choice(owner, "activation", activation, nn.ACTIVATIONS)
         self._update_rule = as_choice(owner, "update_rule", update_rule, UPDATE_RULES)
+        self._compiled = bool(compiled) and self._update_rule == "backprop"
         as_choice(owner, "initial_output_layer", initial_output_layer, ("zero", "pattern"))
         parameters = self._checked_parameters(
             owner,
@@ -269,39 +275,49 @@ class BackpropCompensator(ParameterizedSystem):
         # numpy's per-call overhead (neural_net.py, "one channel").
         self._one_channel = n == 1
         one = self._one_channel
+        if self._compiled:
+            calcs = (
+                self._calc_forward_compiled,
+                self._calc_tau_nn_compiled,
+                self._calc_u_compiled,
+                self._calc_diverged_compiled,
+                self._update_compiled,
+            )
+        elif one:
+            calcs = (
+                self._calc_forward_one,
+                self._calc_tau_nn_one,
+                self._calc_u_one,
+                self._calc_diverged_one,
+                self._update_one,
+            )
+        else:
+            calcs = (
+                self._calc_forward,
+                self._calc_tau_nn,
+                self._calc_u,
+                self._calc_diverged,
+                self._update,
+            )
         self._forward = self.DeclareCacheEntry(
             description="forward pass of all channels",
-            value_producer=ValueProducer(
-                allocate=lambda: Value[object](None),
-                calc=self._calc_forward_one if one else self._calc_forward,
-            ),
+            value_producer=ValueProducer(allocate=lambda: Value[object](None), calc=calcs[0]),
         )
         forward_ticket = {self._forward.ticket()}
-        self.DeclareVectorOutputPort(
-            "tau_nn",
-            n,
-            self._calc_tau_nn_one if one else self._calc_tau_nn,
-            prerequisites_of_calc=forward_ticket,
-        )
-        self.DeclareVectorOutputPort(
-            "u", n, self._calc_u_one if one else self._calc_u, prerequisites_of_calc=forward_ticket
-        )
-        self.DeclareVectorOutputPort(
-            "diverged",
-            n,
-            self._calc_diverged_one if one else self._calc_diverged,
-            prerequisites_of_calc=forward_ticket,
-        )
+        self.DeclareVectorOutputPort("tau_nn", n, calcs[1], prerequisites_of_calc=forward_ticket)
+        self.DeclareVectorOutputPort("u", n, calcs[2], prerequisites_of_calc=forward_ticket)
+        self.DeclareVectorOutputPort("diverged", n, calcs[3], prerequisites_of_calc=forward_ticket)
         self.DeclareVectorOutputPort(
             "weight_norm",
             n,
             self._calc_weight_norm,
             prerequisites_of_calc={self.discrete_state_ticket(self._weights_index)},
         )
+        # The weights as a state output port (computed in C++, no Python callback), for a
+        # logger of the weights at a diagnostics rate.
+        self.DeclareStateOutputPort("weights", self._weights_index)
         # Unrestricted update: same batch as the plant's step, inputs evaluated once.
-        self.DeclarePeriodicUnrestrictedUpdateEvent(
-            self._time_step, 0.0, self._update_one if one else self._update
-        )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._time_step, 0.0, calcs[4])
 
     # --- properties ------------------------------------------------------------------
     @property
@@ -319,6 +335,11 @@ class BackpropCompensator(ParameterizedSystem):
     @property
     def update_rule(self) -> str:
         return self._update_rule
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the forward pass and the learning step run as compiled kernels."""
+        return self._compiled
 
     # --- forward pass (cached: shared by the outputs and the update) -------------------
     def _prepare_parameters(self, p: SimpleNamespace) -> None:
@@ -345,6 +366,53 @@ class BackpropCompensator(ParameterizedSystem):
         p.clips_error = bool(np.isfinite(p.error_clip).any())  # skip a clip that cannot bind
         p.frozen = bool(p.learning_frozen[0] > 0.5)
         p.estimating = bool(p.estimate_plant_sign[0] > 0.5)
+        if self._compiled:  # the kernels' layouts (kernels.py)
+            p.scale_flat = np.ascontiguousarray(p.scale_aug[:, 0])
+            p.chan = np.vstack((p.output_gain, p.rate_slope, p.error_clip, p.plant_sign))
+            p.bipolar = self._activation == "bipolar"
+
+    # --- the compiled path (kernels.nn_forward, kernels.nn_backprop_update) --------------
+    def _calc_forward_compiled(self, context: Context, value) -> None:
+        p = self._params(context)
+        x_d = self._x_d.Eval(context)
+        x = self._x.Eval(context)
+        u_c = self._u_c.Eval(context)
+        weights = context.get_discrete_state(self._weights_index).get_value()
+        signals = context.get_discrete_state(self._signals_index).get_value()
+        buffer = kernels.nn_forward(weights, signals, x_d, x, u_c, p.scale_flat, p.chan, p.bipolar)
+        value.set_value((buffer, x_d, x, u_c, p))
+
+    def _calc_tau_nn_compiled(self, context: Context, output) -> None:
+        output.SetFromVector(self._forward.Eval(context)[0][:, kernels.FW_TAU])
+
+    def _calc_u_compiled(self, context: Context, output) -> None:
+        output.SetFromVector(self._forward.Eval(context)[0][:, kernels.FW_U])
+
+    def _calc_diverged_compiled(self, context: Context, output) -> None:
+        output.SetFromVector(1.0 - self._forward.Eval(context)[0][:, kernels.FW_OK])
+
+    def _update_compiled(self, context: Context, state: State) -> None:
+        buffer, x_d, x, u_c, p = self._forward.Eval(context)
+        learning = not p.frozen and (
+            not self._learning_enabled.HasValue(context)
+            or self._learning_enabled.Eval(context)[0] > 0.5
+        )
+        out = kernels.nn_backprop_update(
+            context.get_discrete_state(self._weights_index).get_value(),
+            context.get_discrete_state(self._signals_index).get_value(),
+            buffer,
+            x_d,
+            x,
+            u_c,
+            p.chan,
+            p.weight_bound_value,
+            learning,
+            p.estimating,
+        )
+        n_weights = self._n * nn.N_WEIGHTS
+        if out[-1] > 0.5:
+            state.get_mutable_discrete_state(self._weights_index).set_value(out[:n_weights])
+        state.get_mutable_discrete_state(self._signals_index).set_value(out[n_weights:-1])
 
     def _calc_forward(self, context: Context, value) -> None:
         p = self._params(context)

@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, ValueProducer
 
+from afp_drake.controllers import kernels
 from afp_drake.controllers._common import ArrayLike, ParameterizedSystem, as_selection, as_vector
 from afp_drake.controllers.selection_mixer import DEFAULT_S_TASK, damped_solve
 
@@ -40,9 +41,16 @@ class HybridPositionReference(ParameterizedSystem):
     """
 
     def __init__(
-        self, n: int = 6, S_task: ArrayLike = DEFAULT_S_TASK, damping: float = 0.01
+        self,
+        n: int = 6,
+        S_task: ArrayLike = DEFAULT_S_TASK,
+        damping: float = 0.01,
+        compiled: bool = True,
     ) -> None:
+        """compiled: compute with the kernel `kernels.hybrid_reference` (default); False
+        runs the numpy reference `_calc_numpy`."""
         super().__init__()
+        self._compiled = bool(compiled)
         owner = type(self).__name__
         self._n = int(n)
         self._q_d = self.DeclareVectorInputPort("q_d", n)
@@ -77,8 +85,35 @@ class HybridPositionReference(ParameterizedSystem):
     def _prepare_parameters(self, p) -> None:
         p.keep = 1.0 - p.S_task  # the position-controlled task directions
         p.mu_sq_eye = float(p.damping[0]) ** 2 * np.eye(self._n)
+        p.mu_sq = float(p.damping[0]) ** 2
 
     def _calc(self, context: Context, value) -> None:
+        if not self._compiled:
+            self._calc_numpy(context, value)
+            return
+        q_d = self._q_d.Eval(context)
+        v_d = self._v_d.Eval(context)
+        if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5:
+            value.set_value((q_d, v_d))
+            return
+        p = self._params(context)
+        n = self._n
+        out, ok = kernels.hybrid_reference(
+            q_d,
+            v_d,
+            self._q.Eval(context),
+            self._v.Eval(context),
+            self._J.Eval(context).reshape(6, n),
+            p.keep,
+            p.mu_sq,
+        )
+        if not ok:  # not positive definite (μ = 0 at a singularity): least squares
+            self._calc_numpy(context, value)
+            return
+        value.set_value((out[:n], out[n:]))
+
+    def _calc_numpy(self, context: Context, value) -> None:
+        """The numpy reference of the kernel (damped_solve falls back to least squares)."""
         q_d = self._q_d.Eval(context)
         v_d = self._v_d.Eval(context)
         if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5:

@@ -8,6 +8,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import Context, ValueProducer
 from scipy.linalg import lapack
 
+from afp_drake.controllers import kernels
 from afp_drake.controllers._common import (
     ArrayLike,
     ParameterizedSystem,
@@ -142,6 +143,7 @@ class SelectionMixer(ParameterizedSystem):
         damping: float = 0.01,
         handover_time: float = 0.0,
         time_step: float = 1e-3,
+        compiled: bool = True,
     ) -> None:
         """
         Args:
@@ -153,10 +155,14 @@ class SelectionMixer(ParameterizedSystem):
             handover_time: s over which the selected torque fades out after the selection
                 is switched off (0: a step, the paper's switch).
             time_step: period of the handover's state update, s.
+            compiled: task mode with one selected axis (the default S_task): mix with the
+                compiled kernel `kernels.selection_mix` (default); False, or any other
+                selection, runs the numpy reference `_calc_mix_numpy`.
         """
         super().__init__()
         owner = type(self).__name__
         self._mode = as_choice(owner, "mode", mode, MODES)
+        self._compiled = bool(compiled)
         effort_limits = as_vector(owner, "effort_limits", effort_limits, positive=True)
         n = effort_limits.size
         self._n = n
@@ -224,8 +230,41 @@ class SelectionMixer(ParameterizedSystem):
             p.single_axis = int(p.selected[0]) if p.selected.size == 1 else None
             p.rhs_template = np.hstack([np.zeros((6, 1)), np.eye(6)[:, p.selected]])
             p.identity_sel = np.eye(p.selected.size)
+            p.use_kernel = self._compiled and p.single_axis is not None
+        else:
+            p.use_kernel = False
+        p.handover_value = float(p.handover_time[0])
+        p.zeros = np.zeros(self._n)
 
     def _calc_mix(self, context: Context, value) -> None:
+        p = self._params(context)
+        if not p.use_kernel:
+            self._calc_mix_numpy(context, value)
+            return
+        n = self._n
+        tau_q = self._tau_q.Eval(context)
+        selected = not (self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5)
+        out, ok = kernels.selection_mix(
+            tau_q,
+            self._u_f.Eval(context)[0],
+            self._J_C.Eval(context).reshape(6, n),
+            p.single_axis,
+            p.damping_sq,
+            selected,
+            self._tau_ff.Eval(context) if self._tau_ff.HasValue(context) else p.zeros,
+            p.effort_limits,
+            context.get_discrete_state(self._handover_index).get_value(),
+            context.get_time(),
+            p.handover_value,
+        )
+        if not ok:  # J_C J_Cᵀ + μ²I not positive definite (μ = 0 at a singularity)
+            self._calc_mix_numpy(context, value)
+            return
+        entry = out[3 * n : 4 * n] if out[4 * n] > 0.5 else None
+        value.set_value((out[:n], out[n : 2 * n], (selected, out[2 * n : 3 * n], entry)))
+
+    def _calc_mix_numpy(self, context: Context, value) -> None:
+        """The mix in numpy: the reference of the compiled kernel, and every other mode."""
         p = self._params(context)
         tau_q = self._tau_q.Eval(context)
         u_f = self._u_f.Eval(context)

@@ -1,0 +1,143 @@
+"""A 5 s closed loop gives the same summary and the same logged signals as the code before
+the speed work of issue 16 (numba kernels, lean logging), to 1e-9 relative.
+
+The reference, tests/data/summary_s2t3_5s.json, was written by the code before those
+changes (commit 1dee1f0) with
+
+    python tests/test_summary_equivalence.py --write
+
+It holds the summary of Scenario II Test 3 PID+NN over 5 s and, per logged signal, its
+column means and maxima of |value| over the run and its rows every 250 ms. Timing fields
+(wall time, realtime factor, build time) are left out: they are not results.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from afp_drake.runs.config import preset  # noqa: E402
+from afp_drake.runs.simulate import AfpSimulation  # noqa: E402
+
+REFERENCE = Path(__file__).parent / "data" / "summary_s2t3_5s.json"
+DURATION_S = 5.0
+RTOL = 1e-9
+TIMING = {"wall_time_s", "realtime_factor", "build_time_s"}
+ROW_STRIDE = 250  # log samples (1 ms) between stored rows
+
+
+def run_reference_case():
+    config = preset("II", 3, "pid-nn")
+    config = dataclasses.replace(
+        config, scenario=dataclasses.replace(config.scenario, duration=DURATION_S)
+    )
+    return AfpSimulation(config).run()
+
+
+def fingerprint(result) -> dict:
+    summary = {k: v for k, v in result.summary.items() if k not in TIMING}
+    signals = {}
+    for name, values in result.log.items():
+        values = np.asarray(values, dtype=float).reshape(len(values), -1)
+        signals[name] = {
+            "shape": list(values.shape),
+            "mean": values.mean(axis=0).tolist(),
+            "max_abs": np.abs(values).max(axis=0).tolist(),
+            "rows": values[::ROW_STRIDE].tolist(),
+        }
+    return {"summary": summary, "signals": signals}
+
+
+def _close(a, b, scale=None) -> bool:
+    if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or a is None:
+        return a == b
+    if isinstance(a, list):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
+    a, b = float(a), float(b)
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    if math.isinf(a) or math.isinf(b):
+        return a == b
+    return abs(a - b) <= RTOL * max(abs(a), abs(b), 0.0 if scale is None else scale)
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)  # "nan", "inf": JSON has neither
+    return value
+
+
+def _from_json(value):
+    if isinstance(value, dict):
+        return {k: _from_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_from_json(v) for v in value]
+    if value in ("nan", "inf", "-inf"):
+        return float(value)
+    return value
+
+
+@pytest.fixture(scope="module")
+def now_and_before():
+    return fingerprint(run_reference_case()), _from_json(json.loads(REFERENCE.read_text()))
+
+
+def test_summary_is_unchanged(now_and_before):
+    now, before = now_and_before
+    reference = before["summary"]
+    assert now["summary"].keys() == reference.keys()
+    differ = {
+        k: (now["summary"][k], v) for k, v in reference.items() if not _close(now["summary"][k], v)
+    }
+    assert not differ
+
+
+def test_logged_signals_are_unchanged(now_and_before):
+    """Every signal the log held before is still there, same shape, same values (a signal
+    now reconstructed after the run, or logged at a slower diagnostics rate and held onto
+    the 1 ms grid, is compared at the stored rows, every 250 ms)."""
+    now, before = now_and_before
+    assert now["signals"].keys() >= before["signals"].keys()
+    for name, ref in before["signals"].items():
+        got = now["signals"][name]
+        assert got["shape"] == ref["shape"], name
+        scale = ref["max_abs"]
+        for key in ("rows",):
+            for row_now, row_ref in zip(got[key], ref[key], strict=True):
+                assert all(
+                    _close(a, b, s) for a, b, s in zip(row_now, row_ref, scale, strict=True)
+                ), (name, key)
+        if not ref.get("diagnostic"):
+            for key in ("mean", "max_abs"):
+                assert all(
+                    _close(a, b, s) for a, b, s in zip(got[key], ref[key], scale, strict=True)
+                ), (name, key)
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--write", action="store_true", help="(re)write the reference file")
+    args = parser.parse_args()
+    print_only = not args.write
+    data = _jsonable(fingerprint(run_reference_case()))
+    text = json.dumps(data, separators=(",", ":")) + "\n"
+    if print_only:
+        print(json.dumps(data["summary"], indent=1))
+    else:
+        REFERENCE.write_text(text)
+        print(f"wrote {REFERENCE} ({len(text) / 1e3:.0f} kB)")
