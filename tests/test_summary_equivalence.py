@@ -24,6 +24,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from afp_drake.runs.config import preset  # noqa: E402
+from afp_drake.runs.log_signals import DIAGNOSTIC_NAMES  # noqa: E402
 from afp_drake.runs.simulate import AfpSimulation  # noqa: E402
 
 REFERENCE = Path(__file__).parent / "data" / "summary_s2t3_5s.json"
@@ -117,12 +118,12 @@ def test_logged_signals_are_unchanged(now_and_before):
         got = now["signals"][name]
         assert got["shape"] == ref["shape"], name
         scale = ref["max_abs"]
-        for key in ("rows",):
-            for row_now, row_ref in zip(got[key], ref[key], strict=True):
-                assert all(
-                    _close(a, b, s) for a, b, s in zip(row_now, row_ref, scale, strict=True)
-                ), (name, key)
-        if not ref.get("diagnostic"):
+        for row_now, row_ref in zip(got["rows"], ref["rows"], strict=True):
+            assert all(_close(a, b, s) for a, b, s in zip(row_now, row_ref, scale, strict=True)), (
+                name,
+                "rows",
+            )
+        if name not in DIAGNOSTIC_NAMES:  # held from a 10 ms log: the same at the rows
             for key in ("mean", "max_abs"):
                 assert all(
                     _close(a, b, s) for a, b, s in zip(got[key], ref[key], scale, strict=True)

@@ -32,6 +32,8 @@ class ContactPatch(LeafSystem):
             same normal the F/T sensor's `normal_force` uses). Unconnected: the
             area-weighted mean normal of the contact surfaces.
     Outputs:
+        patch (8): the four below packed, [p_contact_W, contact_area, contact_force_W,
+            contact_normal_force] (one port for one logger).
         p_contact_W (3): centroid of the hydroelastic contact surfaces, weighted by the
             normal force of each; p_WC when there is no contact, m.
         contact_area (1): total area of the contact surfaces, m².
@@ -65,6 +67,12 @@ class ContactPatch(LeafSystem):
             {self.all_input_ports_ticket()},
         )
         ticket = {self._cache.ticket()}
+        self.DeclareVectorOutputPort(
+            "patch",
+            8,
+            lambda c, o: o.SetFromVector(self._cache.Eval(c)),
+            prerequisites_of_calc=ticket,
+        )
         for name, cells in (
             ("p_contact_W", slice(0, 3)),
             ("contact_area", slice(3, 4)),

@@ -313,9 +313,6 @@ class BackpropCompensator(ParameterizedSystem):
             self._calc_weight_norm,
             prerequisites_of_calc={self.discrete_state_ticket(self._weights_index)},
         )
-        # The weights as a state output port (computed in C++, no Python callback), for a
-        # logger of the weights at a diagnostics rate.
-        self.DeclareStateOutputPort("weights", self._weights_index)
         # Unrestricted update: same batch as the plant's step, inputs evaluated once.
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._time_step, 0.0, calcs[4])
 

@@ -135,6 +135,20 @@ class PerturbationSource(ParameterizedSystem):
             f *= min(max(float(self._scale.Eval(context)[0]), 0.0), 1.0)
         return f * p.direction_W
 
+    def force_W_series(
+        self, context: Context, t: np.ndarray, enabled: np.ndarray, scale: np.ndarray
+    ) -> np.ndarray:
+        """The output f_pert_W at the times t (rows), given the `enabled` and `scale`
+        inputs at those times, with the parameters in `context` (this system's or the
+        root's): the whole series at once, after a run."""
+        p = self._params(self._own_context(context))
+        t = np.asarray(t, dtype=float)
+        wave = np.sin(p.w * t)
+        f = p.a * (1.0 - wave) if self._form == "one_minus_sin" else p.a * wave
+        f = np.where(t < p.t_start, 0.0, f) * np.clip(scale, 0.0, 1.0)
+        f = np.where(np.asarray(enabled) <= 0.5, 0.0, f)
+        return f[:, None] * p.direction_W
+
     def _calc_f_pert_W(self, context: Context, output) -> None:
         output.SetFromVector(self._force_W(context))
 

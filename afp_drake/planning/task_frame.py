@@ -95,6 +95,11 @@ class SampledSignalSource(LeafSystem):
         k = int((context.get_time() - self._t0) / self._dt + 1e-9)
         output.SetFromVector(self._rows[min(max(k, 0), self._last)])
 
+    def values_at(self, t: np.ndarray) -> np.ndarray:
+        """The output at each of the times t, one row per time (all at once, after a run)."""
+        k = ((np.asarray(t, dtype=float) - self._t0) / self._dt + 1e-9).astype(int)
+        return self._rows[np.clip(k, 0, self._last)]
+
 
 def desired_task_frame_source(
     reference: CartesianReference, dt: float = 1e-3
@@ -159,6 +164,17 @@ class ContactKinematics(LeafSystem):
         out[:36] = J_T.ravel()
         out[36:39] = X_WC.translation()
         out[39:42] = X_WC.rotation().matrix()[:, 2]
+
+    def position_and_axis(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The outputs p_WC and z_WC at each configuration (rows of q), after a run."""
+        plant, pc, W = self._plant, self._plant.CreateDefaultContext(), self._plant.world_frame()
+        p, z = np.empty((len(q), 3)), np.empty((len(q), 3))
+        for k, q_k in enumerate(np.asarray(q)):
+            plant.SetPositions(pc, q_k)
+            X_WC = plant.CalcRelativeTransform(pc, W, self._frame_C)
+            p[k] = X_WC.translation()
+            z[k] = X_WC.rotation().matrix()[:, 2]
+        return p, z
 
     def _calc_J(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._cache.Eval(context)[:36])

@@ -57,6 +57,7 @@ from afp_drake.planning.task_frame import (
 )
 from afp_drake.planning.trajectory import JointTrajectory
 from afp_drake.runs.config import ControllerConfig, NnConfig, SimulationConfig, validate_config
+from afp_drake.runs.log_signals import DIAGNOSTIC_LOGS, DIAGNOSTICS_EVERY, METRIC_LOGS
 from afp_drake.runs.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
     ScenarioPlan,
     plan_scenario,
@@ -441,70 +442,27 @@ def _add_loggers(
     systems: dict,
     config: SimulationConfig,
 ) -> dict[str, VectorLogSink]:
-    """One VectorLogSink per logged signal, at `config.log_period`, by signal name."""
-    plant = cell.plant
-    ports = {
-        "state": plant.get_state_output_port(),
-        "q_d": refs.q_d_source.get_output_port(),
-        "task_frame": refs.frame_source.get_output_port(),
-    }
-    for system, names in LOGGED_PORTS:
-        if system in systems:
-            for log_name, port_name in names:
-                ports[log_name] = systems[system].GetOutputPort(port_name)
+    """One VectorLogSink per logged signal, by signal name: the plant state and
+    `METRIC_LOGS` at `config.log_period`, `DIAGNOSTIC_LOGS` at `DIAGNOSTICS_EVERY` log
+    periods; the rest of the log is rebuilt after the run (afp_drake/runs/log_signals.py)."""
+    systems["task_frame_source"] = refs.frame_source
     loggers = {}
-    for name, port in ports.items():
-        loggers[name] = LogVectorOutput(port, builder, publish_period=config.log_period)
-        loggers[name].set_name(f"log_{name}")
+    for table, period in (
+        ((("plant", (("state", None),)),) + METRIC_LOGS, config.log_period),
+        (DIAGNOSTIC_LOGS, DIAGNOSTICS_EVERY * config.log_period),
+    ):
+        for system, names in table:
+            if system != "plant" and system not in systems:
+                continue
+            for log_name, port_name in names:
+                port = (
+                    cell.plant.get_state_output_port()
+                    if port_name is None
+                    else systems[system].GetOutputPort(port_name)
+                )
+                loggers[log_name] = LogVectorOutput(port, builder, publish_period=period)
+                loggers[log_name].set_name(f"log_{log_name}")
     return loggers
-
-
-#: The logged output ports of the blocks: (system, ((log name, port name), …)), in the
-#: order the log lists them. The NN entries are there only for controller.type "pid-nn".
-LOGGED_PORTS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
-    (
-        "contact_patch",
-        (
-            ("p_contact_W", "p_contact_W"),
-            ("contact_area", "contact_area"),
-            ("contact_force_W", "contact_force_W"),
-            ("contact_normal_force", "contact_normal_force"),
-        ),
-    ),
-    ("contact_kinematics", (("p_WC", "p_WC"), ("z_WC", "z_WC"))),
-    (
-        "ft_sensor",
-        (
-            ("wrench_W", "wrench_W"),
-            ("normal_force", "normal_force"),
-            ("force_magnitude", "force_magnitude"),
-        ),
-    ),
-    ("joint_pid", (("tau_pid", "tau_pid"),)),
-    ("force_pi", (("u_pi", "u_f"),)),
-    (
-        "selection_mixer",
-        (
-            ("tau", "tau"),
-            ("tau_unsaturated", "tau_unsaturated"),
-            ("saturated_joints", "saturated_joints"),
-        ),
-    ),
-    ("contact_state", (("in_contact", "in_contact"), ("contact_state", "contact_state"))),
-    ("perturbation", (("f_pert_W", "f_pert_W"),)),
-    ("f_d", (("f_d", "y0"),)),
-    *(
-        (
-            label,
-            (
-                (f"{label}_tau", "tau_nn"),
-                (f"{label}_weight_norm", "weight_norm"),
-                (f"{label}_diverged", "diverged"),
-            ),
-        )
-        for label in ("nn_position", "nn_force")
-    ),
-)
 
 
 #: The replay's first view (world, m): close enough that the arm and the part fill the

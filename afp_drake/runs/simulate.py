@@ -32,6 +32,7 @@ from afp_drake.runs.config import (
     validate_config,
 )
 from afp_drake.runs.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
+from afp_drake.runs.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.runs.metrics import RunSignals, summarize
 from afp_drake.runs.resolve import describe_config, dump_with_provenance
 
@@ -75,15 +76,25 @@ class _Progress:
 
 
 def collect_log(handles: AfpHandles, context) -> dict[str, np.ndarray]:
-    """Every logger's samples as arrays (samples along axis 0), plus "t"."""
+    """Every logged signal as an array (samples along axis 0), plus "t": the loggers of the
+    log period as they are, those of the diagnostics period held on their time grid, and
+    the signals that are rebuilt after the run (afp_drake/runs/log_signals.py)."""
     log: dict[str, np.ndarray] = {}
+    slow: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, logger in handles.loggers.items():
         data = logger.FindLog(context)
+        times, values = np.array(data.sample_times()), np.array(data.data()).T
+        if name in DIAGNOSTIC_NAMES:
+            slow[name] = times, values
+            continue
         if "t" not in log:
-            log["t"] = np.array(data.sample_times())
-        log[name] = np.array(data.data()).T
+            log["t"] = times
+        log[name] = values
     n = min(len(v) for v in log.values())
-    return {k: v[:n] for k, v in log.items()}
+    log = {k: v[:n] for k, v in log.items()}
+    for name, (times, values) in slow.items():
+        log[name] = held(log["t"], times, values) if len(times) else np.zeros((n, values.shape[1]))
+    return rebuild(log, handles, context)
 
 
 def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
