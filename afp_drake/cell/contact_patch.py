@@ -15,6 +15,8 @@ fast transient, separates the two.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
@@ -101,10 +103,32 @@ class ContactPatch(LeafSystem):
     def _calc(self, context: Context, value: AbstractValue) -> None:
         results = self._results.Eval(context)
         out = value.get_mutable_value()
+        own_normal = not self._normal.HasValue(context)
+        if own_normal or results.num_hydroelastic_contacts() != 1:
+            self._calc_general(context, results, out, own_normal)
+            return
+        # The usual case, one contact (the roller on the part), on floats: what
+        # _calc_general computes (to rounding) without a dozen small numpy calls.
+        info = results.hydroelastic_contact_info(0)
+        surface = info.contact_surface()
+        sign = self._sign_on_roller(surface)
+        if sign == 0.0:
+            self._calc_general(context, results, out, own_normal)
+            return
+        fx, fy, fz = (sign * v for v in info.F_Ac_W().translational().tolist())
+        f = math.sqrt(fx * fx + fy * fy + fz * fz)
+        a = surface.total_area()
+        out[0:3] = surface.centroid() if (f if f > 0 else a) > 0 else self._p_WC.Eval(context)
+        out[3] = a
+        out[4:7] = (fx, fy, fz)
+        nx, ny, nz = self._normal.Eval(context).tolist()
+        out[7] = nx * fx + ny * fy + nz * fz
+
+    def _calc_general(self, context: Context, results, out, own_normal: bool) -> None:
+        """Any number of contacts; the part's normal from the surfaces when unconnected."""
         total, weighted, area = 0.0, np.zeros(3), 0.0
         F_W = np.zeros(3)
         normal_sum = np.zeros(3)
-        own_normal = not self._normal.HasValue(context)
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()

@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, State, ValueProducer
 
+from afp_drake.controllers import kernels
 from afp_drake.controllers._common import (
     ArrayLike,
     ParameterizedSystem,
@@ -60,6 +61,7 @@ class JointPid(ParameterizedSystem):
         integral_limit: ArrayLike | None = None,
         tau_limit: ArrayLike = np.inf,
         tracking_time: ArrayLike = 0.1,
+        compiled: bool = True,
     ) -> None:
         """
         Args:
@@ -73,8 +75,11 @@ class JointPid(ParameterizedSystem):
                 term alone never asks for more than the saturation (inf if either is).
             tau_limit: output saturation in N·m (scalar or per joint).
             tracking_time: T_t in s for back-calculation.
+            compiled: compute the terms and the next integral with the kernel
+                `kernels.pid_terms` (default); False runs the numpy reference.
         """
         super().__init__()
+        self._compiled = bool(compiled)
         owner = type(self).__name__
         kp = as_vector(owner, "kp", kp, nonnegative=True)
         n = kp.size
@@ -150,8 +155,38 @@ class JointPid(ParameterizedSystem):
         # 1 / (K_i T_t) of back-calculation; 0 where K_i = 0 (no integral term to unwind).
         ki_tt = p.ki * p.tracking_time
         p.back_calculation_gain = np.divide(1.0, ki_tt, out=np.zeros_like(ki_tt), where=ki_tt > 0)
+        p.mode = {
+            "clamp": kernels.PID_CLAMP,
+            "back_calculation": kernels.PID_BACK_CALCULATION,
+            "none": kernels.PID_NONE,
+        }[self._anti_windup]
 
     def _calc_terms(self, context: Context, value) -> None:
+        if not self._compiled:
+            self._calc_terms_numpy(context, value)
+            return
+        p = self._params(context)
+        n = self._n
+        out = kernels.pid_terms(
+            self._q_d.Eval(context),
+            self._q.Eval(context),
+            self._v_d.Eval(context),
+            self._v.Eval(context),
+            context.get_discrete_state(self._integral_index).get_value(),
+            p.kp,
+            p.ki,
+            p.kd,
+            p.tau_limit,
+            p.integral_limit,
+            p.back_calculation_gain,
+            self._time_step,
+            p.mode,
+        )
+        value.set_value((out[:n], out[n : 2 * n], out[2 * n : 3 * n], out[3 * n :], p))
+
+    def _calc_terms_numpy(self, context: Context, value) -> None:
+        """The numpy reference of the kernel; its last item is the integral of this sample
+        (the update adds this sample's error and applies the anti-windup)."""
         p = self._params(context)
         integral = context.get_discrete_state(self._integral_index).get_value().copy()
         e = self._q_d.Eval(context) - self._q.Eval(context)
@@ -170,6 +205,9 @@ class JointPid(ParameterizedSystem):
 
     def _update(self, context: Context, state: State) -> None:
         e, tau, tau_sat, integral, p = self._terms.Eval(context)
+        if self._compiled:  # the kernel's last item is already the next integral
+            state.get_mutable_discrete_state(self._integral_index).set_value(integral)
+            return
         integral = integral + self._time_step * e
         if self._anti_windup == "clamp":
             if p.clamps:

@@ -50,6 +50,13 @@ _MIN_DELTA_U = 1e-9
 
 
 @njit(cache=True)
+def _clip(x, lo, hi):
+    """min(max(x, lo), hi) as Python and numpy compute it: a NaN x stays NaN."""
+    y = lo if lo > x else x
+    return hi if hi < y else y
+
+
+@njit(cache=True)
 def _expit(z):
     return 1.0 / (1.0 + math.exp(-z))
 
@@ -145,7 +152,7 @@ def nn_backprop_update(weights, signals, fw, x_d, x, u_c, chan, weight_bound, le
         ok = fw[i, FW_OK] > 0.5
         if write:
             clip = chan[P_ERROR_CLIP, i]
-            e_learn = min(max(e, -clip), clip)
+            e_learn = _clip(e, -clip, clip)
             o = fw[i, FW_O]
             delta_out = chan[P_RATE_SLOPE, i] * e_learn * plant_sign * o * (1.0 - o)
             base = i * N_WEIGHTS
@@ -248,7 +255,7 @@ def hybrid_reference(q_d, v_d, q, v, J, keep, damping_sq):
 
 @njit(cache=True)
 def _fade(s):
-    s = min(max(s, 0.0), 1.0)
+    s = _clip(s, 0.0, 1.0)
     return 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
@@ -306,7 +313,35 @@ def selection_mix(tau_q, u_f, J, axis, damping_sq, selected, tau_ff, limits, h, 
     for c in range(n):
         out[2 * n + c] = tau[c] - tau_q[c]
         tau[c] = tau[c] + tau_ff[c]
-        out[c] = min(max(tau[c], -limits[c]), limits[c])
+        out[c] = _clip(tau[c], -limits[c], limits[c])
     out[4 * n] = 1.0 if has_entry else 0.0
     out[4 * n + 1] = 1.0 if selected else 0.0
     return out, ok
+
+
+#: JointPid's anti-windup modes, as the kernel's `mode` argument.
+PID_CLAMP, PID_BACK_CALCULATION, PID_NONE = 0, 1, 2
+
+
+@njit(cache=True)
+def pid_terms(q_d, q, v_d, v, integral, kp, ki, kd, tau_limit, integral_limit, bc_gain, dt, mode):
+    """JointPid's sample: returns [e (n), τ (n), τ_sat (n), next integral (n)] with
+    τ = K_p e + K_i I + K_d (v_d − v), τ_sat = clip(τ, ±τ_lim) and the integral the update
+    stores: I + t_s e, clamped at ±I_lim ("clamp"), plus t_s (τ_sat − τ)/(K_i T_t)
+    ("back_calculation"), or neither ("none")."""
+    n = q.shape[0]
+    out = np.empty(4 * n)
+    for i in range(n):
+        e = q_d[i] - q[i]
+        tau = kp[i] * e + ki[i] * integral[i] + kd[i] * (v_d[i] - v[i])
+        tau_sat = _clip(tau, -tau_limit[i], tau_limit[i])
+        nxt = integral[i] + dt * e
+        if mode == PID_CLAMP:
+            nxt = _clip(nxt, -integral_limit[i], integral_limit[i])
+        elif mode == PID_BACK_CALCULATION:
+            nxt += dt * bc_gain[i] * (tau_sat - tau)
+        out[i] = e
+        out[n + i] = tau
+        out[2 * n + i] = tau_sat
+        out[3 * n + i] = nxt
+    return out

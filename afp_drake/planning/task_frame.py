@@ -15,6 +15,7 @@ into the part (the inward surface normal on a course). The force branch acts alo
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
@@ -113,6 +114,23 @@ def on_course(phase: np.ndarray) -> np.ndarray:
     return np.asarray(phase).round().astype(int) == int(Phase.COURSE)
 
 
+@njit(cache=True)
+def jacobian_in_task_frame(J_W: np.ndarray, R_WT: np.ndarray) -> np.ndarray:
+    """J_C of ContactKinematics, row-major (6n): the world Jacobian J_W (rows [ω; v]) with
+    its rows reordered [v; ω] and expressed in T, R_WT given row-major (9)."""
+    n = J_W.shape[1]
+    out = np.empty(6 * n)
+    for block, rows in ((0, 3), (3, 0)):  # v rows first, then ω
+        for i in range(3):
+            for c in range(n):
+                out[(block + i) * n + c] = (
+                    R_WT[i] * J_W[rows, c]
+                    + R_WT[3 + i] * J_W[rows + 1, c]
+                    + R_WT[6 + i] * J_W[rows + 2, c]
+                )
+    return out
+
+
 class ContactKinematics(LeafSystem):
     """Contact-frame kinematics at the measured configuration.
 
@@ -124,7 +142,8 @@ class ContactKinematics(LeafSystem):
             T, rows [v_x, v_y, v_z, ω_x, ω_y, ω_z], row-major.
         p_WC (3): contact frame position, m.
         z_WC (3): tool axis (C's z) in world.
-    Computed once per context change (a cache entry shared by the three outputs).
+    J_C is computed once per context change (a cache entry, the rotation into T a compiled
+    kernel); p_WC and z_WC, which the controller does not read, only when evaluated.
     """
 
     def __init__(self, plant: MultibodyPlant, frame_C: Frame):
@@ -137,11 +156,15 @@ class ContactKinematics(LeafSystem):
         self._R_port = self.DeclareVectorInputPort("R_WT", 9)
         self._cache = self.DeclareCacheEntry(
             "kinematics",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros(36 + 6)), calc=self._calc_cache
-            ),
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(36)), calc=self._calc_cache),
             {self.all_input_ports_ticket()},
         )
+        self._pose = self.DeclareCacheEntry(
+            "pose",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6)), calc=self._calc_pose),
+            {self.input_port_ticket(self._state_port.get_index())},
+        )
+        self._origin = np.zeros(3)
         self.DeclareVectorOutputPort("J_C", 36, self._calc_J)
         self.DeclareVectorOutputPort("p_WC", 3, self._calc_p)
         self.DeclareVectorOutputPort("z_WC", 3, self._calc_z)
@@ -152,18 +175,17 @@ class ContactKinematics(LeafSystem):
         plant.SetPositions(pc, x[: self._n])
         W = plant.world_frame()
         J_W = plant.CalcJacobianSpatialVelocity(
-            pc, JacobianWrtVariable.kV, self._frame_C, np.zeros(3), W, W
+            pc, JacobianWrtVariable.kV, self._frame_C, self._origin, W, W
         )  # rows [ω; v] in world
-        R_WT = np.asarray(self._R_port.Eval(context)).reshape(3, 3)
-        R_TW = R_WT.T
-        J_T = np.empty((6, self._n))
-        J_T[:3] = R_TW @ J_W[3:]
-        J_T[3:] = R_TW @ J_W[:3]
-        X_WC = plant.CalcRelativeTransform(pc, W, self._frame_C)
+        value.set_value(jacobian_in_task_frame(J_W, self._R_port.Eval(context)))
+
+    def _calc_pose(self, context: Context, value: AbstractValue) -> None:
+        plant, pc = self._plant, self._plant_context
+        plant.SetPositions(pc, self._state_port.Eval(context)[: self._n])
+        X_WC = plant.CalcRelativeTransform(pc, plant.world_frame(), self._frame_C)
         out = value.get_mutable_value()
-        out[:36] = J_T.ravel()
-        out[36:39] = X_WC.translation()
-        out[39:42] = X_WC.rotation().matrix()[:, 2]
+        out[0:3] = X_WC.translation()
+        out[3:6] = X_WC.rotation().matrix()[:, 2]
 
     def position_and_axis(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The outputs p_WC and z_WC at each configuration (rows of q), after a run."""
@@ -180,7 +202,7 @@ class ContactKinematics(LeafSystem):
         output.SetFromVector(self._cache.Eval(context)[:36])
 
     def _calc_p(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._cache.Eval(context)[36:39])
+        output.SetFromVector(self._pose.Eval(context)[0:3])
 
     def _calc_z(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._cache.Eval(context)[39:42])
+        output.SetFromVector(self._pose.Eval(context)[3:6])

@@ -3,21 +3,25 @@ each block built with compiled=True and compiled=False, the same random inputs, 
 time, the same outputs and the same state after its updates, to 1e-12. Edge cases: the
 first sample (no history), channels at fault (non-finite input, weights beyond the bound,
 diverged before), the error clip, learning off, the plant-sign estimate, saturation of the
-mixer, every branch of its handover, and a singular Jacobian without damping."""
+mixer, every branch of its handover, a singular Jacobian without damping; the PID's
+saturation and its three anti-windup modes."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
 from afp_drake.controllers import (
     FORCE_INPUT_SCALE,
     BackpropCompensator,
     HybridPositionReference,
+    JointPid,
     SelectionMixer,
     kernels,
 )
 from afp_drake.controllers import neural_net as nn
+from afp_drake.planning.task_frame import jacobian_in_task_frame
 
 RTOL, ATOL = 1e-12, 1e-12
 
@@ -256,3 +260,44 @@ def test_hybrid_reference_singular_without_damping_falls_back():
     _, ok = kernels.hybrid_reference(zeros, zeros, zeros, zeros, J, np.ones(6), 0.0)
     assert not ok
     _assert_same(_hybrid_outputs(True, J, 15, 0.0), _hybrid_outputs(False, J, 15, 0.0))
+
+
+# --- the joint PID ------------------------------------------------------------------------
+@pytest.mark.parametrize("anti_windup", ["clamp", "back_calculation", "none"])
+def test_pid_matches_numpy(anti_windup):
+    """Large errors: the output saturates and the clamp binds within the steps."""
+    traces = []
+    for compiled in (True, False):
+        rng = np.random.default_rng(16)
+        dut = JointPid(
+            [70, 70, 40, 40, 40, 40],
+            [500, 0.5, 0.5, 0.5, 0.5, 0],
+            30,
+            anti_windup=anti_windup,
+            tau_limit=64.0,
+            integral_limit=None if anti_windup != "clamp" else 2e-3,
+            compiled=compiled,
+        )
+        context = dut.CreateDefaultContext()
+        for name, scale in (("q_d", 1.0), ("q", 1.0), ("v_d", 1.0), ("v", 2.0)):
+            dut.GetInputPort(name).FixValue(context, rng.normal(0, scale, 6))
+        dut.set_integral(context, rng.normal(0, 1e-3, 6))
+        simulator = Simulator(dut, context)
+        trace = []
+        for k in range(1, 5):
+            simulator.AdvanceTo(k * dut.time_step)
+            trace.append(_outputs(dut, context) | {"integral": dut.get_integral(context)})
+        traces.append(trace)
+    for now, ref in zip(*traces, strict=True):
+        _assert_same(now, ref)
+    assert np.abs(traces[0][-1]["tau_pid"]).max() == 64.0  # saturated
+    if anti_windup == "clamp":
+        assert np.abs(traces[0][-1]["integral"]).max() == 2e-3  # clamped
+
+
+def test_task_frame_jacobian_kernel():
+    rng = np.random.default_rng(17)
+    J_W = rng.normal(0, 1, (6, 6))
+    R_WT = RollPitchYaw(rng.uniform(-3, 3, 3)).ToRotationMatrix().matrix()
+    expected = np.vstack([R_WT.T @ J_W[3:], R_WT.T @ J_W[:3]]).ravel()
+    assert_allclose(jacobian_in_task_frame(J_W, R_WT.ravel()), expected, rtol=RTOL, atol=ATOL)
