@@ -377,7 +377,9 @@ class BackpropCompensator(ParameterizedSystem):
         weights = context.get_discrete_state(self._weights_index).get_value()
         signals = context.get_discrete_state(self._signals_index).get_value()
         buffer = kernels.nn_forward(weights, signals, x_d, x, u_c, p.scale_flat, p.chan, p.bipolar)
-        value.set_value((buffer, x_d, x, u_c, p))
+        # weights and signals are views of this sample's state, which the update (same
+        # sample, same state) reads too.
+        value.set_value((buffer, x_d, x, u_c, p, weights, signals))
 
     def _calc_tau_nn_compiled(self, context: Context, output) -> None:
         output.SetFromVector(self._forward.Eval(context)[0][:, kernels.FW_TAU])
@@ -389,14 +391,14 @@ class BackpropCompensator(ParameterizedSystem):
         output.SetFromVector(1.0 - self._forward.Eval(context)[0][:, kernels.FW_OK])
 
     def _update_compiled(self, context: Context, state: State) -> None:
-        buffer, x_d, x, u_c, p = self._forward.Eval(context)
+        buffer, x_d, x, u_c, p, weights, signals = self._forward.Eval(context)
         learning = not p.frozen and (
             not self._learning_enabled.HasValue(context)
             or self._learning_enabled.Eval(context)[0] > 0.5
         )
         out = kernels.nn_backprop_update(
-            context.get_discrete_state(self._weights_index).get_value(),
-            context.get_discrete_state(self._signals_index).get_value(),
+            weights,
+            signals,
             buffer,
             x_d,
             x,

@@ -4,11 +4,14 @@ Logging costs per sample: a logger's publish event and, for an output that only 
 reads, a Python callback. So the diagram logs (docs/design.md §6):
 
 * at `config.log_period` (1 ms) only what the metrics read and what cannot be rebuilt:
-  the plant state, the contact patch (one packed port), the F/T normal force, τ, the
-  contact detector's `in_contact` and the nets' divergence flags (`METRIC_LOGS`);
+  the plant state, the contact patch (one packed port), the F/T normal force, τ and the
+  contact detector's `in_contact` (`METRIC_LOGS`);
 * at the diagnostics period (`DIAGNOSTICS_EVERY` log periods, 10 ms) what only plots
   and notebooks read (`DIAGNOSTIC_LOGS`); after the run each is held (zero-order) on the
-  1 ms time grid, so that every log array has one row per log sample as before;
+  1 ms time grid, so that every log array has one row per log sample as before. The
+  nets' divergence flags are among them: a diverged channel stays diverged until a reset,
+  so the flags' last sample, read from the final Context, tells whether a net diverged
+  during the run as exactly as a 1 ms log (the metric `nn_diverged` reads no more);
 * nothing for the signals that are functions of time or of logged signals: after the run,
   `rebuild` computes them for all samples at once (`REBUILT`): the desired task frame and
   q_d, v_d (of time), f_d (of the frame's unload ramp), the perturbation (of time, the
@@ -37,8 +40,6 @@ METRIC_LOGS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("ft_sensor", (("normal_force", "normal_force"),)),
     ("selection_mixer", (("tau", "tau"),)),
     ("contact_state", (("in_contact", "in_contact"),)),
-    ("nn_position", (("nn_position_diverged", "diverged"),)),
-    ("nn_force", (("nn_force_diverged", "diverged"),)),
 )
 
 #: Logged at the diagnostics period, held on the log's time grid after the run.
@@ -49,7 +50,14 @@ DIAGNOSTIC_LOGS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("selection_mixer", (("tau_unsaturated", "tau_unsaturated"),)),
     ("contact_state", (("contact_state", "contact_state"),)),
     *(
-        (label, ((f"{label}_tau", "tau_nn"), (f"{label}_weight_norm", "weight_norm")))
+        (
+            label,
+            (
+                (f"{label}_tau", "tau_nn"),
+                (f"{label}_weight_norm", "weight_norm"),
+                (f"{label}_diverged", "diverged"),
+            ),
+        )
         for label in ("nn_position", "nn_force")
     ),
 )
@@ -110,6 +118,11 @@ def rebuild(log: dict[str, np.ndarray], handles, context) -> dict[str, np.ndarra
     log["saturated_joints"] = np.count_nonzero(np.abs(log["tau"]) >= limits, axis=1)[
         :, None
     ].astype(float)
+    for label in ("nn_position", "nn_force"):
+        if f"{label}_diverged" in log and len(t):
+            system = systems[label]
+            own = system.GetMyContextFromRoot(context)
+            log[f"{label}_diverged"][-1] = system.GetOutputPort("diverged").Eval(own)
     patch = log.pop("contact_patch")
     for name, cells in PATCH_SLICES.items():
         log[name] = patch[:, cells]
