@@ -116,18 +116,23 @@ class ContactState(ParameterizedSystem):
     def _calc_phase(self, context: Context, value) -> None:
         value.set_value(self._phase_and_losses(context))
 
+    def _prepare_parameters(self, p) -> None:
+        # Floats and ints once per parameter change (numpy scalars cost more per sample).
+        p.f_on_value, p.f_off_value = float(p.f_on[0]), float(p.f_off[0])
+        p.dwell_value = int(p.dwell[0])
+
     def _phase_and_losses(self, context: Context) -> tuple[int, float, int]:
         p = self._params(context)
-        previous, losses, count = context.get_discrete_state(self._state_index).get_value()
+        previous, losses, count = context.get_discrete_state(self._state_index).get_value().tolist()
         if self._armed.HasValue(context) and self._armed.Eval(context)[0] <= 0.5:
             return APPROACH, losses, 0
         phase, count = next_phase_debounced(
             int(previous),
             int(count),
-            self._f_n.Eval(context)[0],
-            p.f_on[0],
-            p.f_off[0],
-            int(p.dwell[0]),
+            float(self._f_n.Eval(context)[0]),
+            p.f_on_value,
+            p.f_off_value,
+            p.dwell_value,
         )
         if previous == IN_CONTACT and phase == LOST:
             losses += 1.0
