@@ -87,8 +87,12 @@ class BackpropCompensator(ParameterizedSystem):
     on 1 kg·m², α ≲ 0.05 for λ = 10 N·m; the paper's α = 0.5 needs λ ≲ 3 N·m there, and
     with α = 0.5, λ = 10 the loop rings (measured, tests/controllers). Scale α by 1/λ².
 
-    One channel (n = 1, the task-mode force net) runs the same equations on Python floats
-    (neural_net.forward_one, layer_increments_one): numpy's ~1 µs per call dominates there.
+    Implementation. With the backprop rule (default) the forward pass and the learning step
+    are two compiled kernels (kernels.nn_forward, kernels.nn_backprop_update), for any n.
+    compiled=False, and the Lyapunov rule, run the numpy reference: vectorised over
+    channels, or for one channel (n = 1, the task-mode force net) the same equations on
+    Python floats (neural_net.forward_one, layer_increments_one), where numpy's ~1 µs per
+    call would dominate.
 
     Input ports:
         x_d (n): desired signal (rad for joints, N for force).
@@ -271,8 +275,8 @@ class BackpropCompensator(ParameterizedSystem):
         self._u_c = self.DeclareVectorInputPort("u_c", n)
         self._learning_enabled = self.DeclareVectorInputPort("learning_enabled", 1)
 
-        # One channel runs on Python floats: same equations, a fraction of the cost of
-        # numpy's per-call overhead (neural_net.py, "one channel").
+        # The compiled kernels; else numpy, one channel on Python floats (same equations,
+        # a fraction of numpy's per-call overhead; neural_net.py, "one channel").
         self._one_channel = n == 1
         one = self._one_channel
         if self._compiled:

@@ -222,8 +222,9 @@ def augment(x: np.ndarray | Sequence[float]) -> np.ndarray:
 # --- The same equations for one channel, on Python floats --------------------------------
 # numpy costs about 1 µs a call whatever the size; for a single channel (the force net of
 # the task mode) the ~40 array calls of a step cost several times the arithmetic, and
-# floats are cheaper (benchmarks/controllers.py). BackpropCompensator uses these when
-# n = 1; the tests check them against the vectorised functions above.
+# floats are cheaper (benchmarks/controllers.py). BackpropCompensator's numpy reference
+# (compiled=False) uses these when n = 1; the tests check them against the vectorised
+# functions above.
 
 
 def sigmoid_float(z: float) -> float:
