@@ -9,6 +9,7 @@ parameters: it is recomputed when a parameter changes, not every step.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from types import SimpleNamespace
 
@@ -19,6 +20,12 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 from afp_drake.errors import AfpInputError
 
 ArrayLike = float | Sequence[float] | np.ndarray
+
+#: Whether blocks use their compiled kernels by default (afp_drake/controllers/kernels.py).
+#: AFP_DRAKE_KERNELS=0 makes the plain-numpy reference the default: `make mutate` runs so,
+#: since mutmut does not mutate decorated (compiled) functions, and the kernels are held
+#: to the references by tests/controllers/test_kernels.py.
+USE_KERNELS = os.environ.get("AFP_DRAKE_KERNELS", "1") != "0"
 
 
 def as_vector(

@@ -163,7 +163,8 @@ def _scenario_one(t: _Table) -> None:
                 f"{a} {_fmt(o, 3)}" for a, o in zip("xyz", over, strict=True) if math.isfinite(o)
             )
             + (
-                "; q_d first goes to the touch-down stand-off (5 mm along the normal) from a start 4.4 mm above along z"
+                "; q_d first goes to the touch-down stand-off (5 mm along the normal) "
+                "from a start 4.4 mm above along z"
                 if run is r
                 else ""
             ),

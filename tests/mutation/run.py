@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -25,6 +26,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+#: The blocks' plain-numpy references are what is mutated: mutmut skips decorated
+#: functions, so the compiled kernels are not mutated; they are held to the references by
+#: tests/controllers/test_kernels.py and tests/test_ft_kernel.py (in `make test`).
+MUTATION_ENV = {**os.environ, "AFP_DRAKE_KERNELS": "0"}
 LIST = ROOT / "docs" / "mutation.md"
 BAR = 0.90
 
@@ -124,7 +129,9 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     meta = copy / "mutants" / (module + ".meta")
     t0 = time.perf_counter()
     for _ in range(3):  # mutmut resumes: a run cut short (e.g. by a slow start) goes on
-        done = subprocess.run([str(mutmut), "run"], cwd=copy, capture_output=True, text=True)
+        done = subprocess.run(
+            [str(mutmut), "run"], cwd=copy, capture_output=True, text=True, env=MUTATION_ENV
+        )
         codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
         if codes and None not in codes.values():
             break
