@@ -98,10 +98,21 @@ def now_and_before():
     return fingerprint(run_reference_case()), _from_json(json.loads(REFERENCE.read_text()))
 
 
+#: Summary fields added after the fixture was written (the claims' per-axis settling and
+#: overshoot, Theorem 1's weight norms).
+ADDED_SINCE = {
+    "settling_axis_s",
+    "overshoot_axis_pct",
+    "nn_position_weight_norm_max",
+    "nn_force_weight_norm_max",
+}
+
+
 def test_summary_is_unchanged(now_and_before):
     now, before = now_and_before
     reference = before["summary"]
-    assert now["summary"].keys() == reference.keys()
+    # Every field of the reference, the same; fields added since are named here.
+    assert now["summary"].keys() == reference.keys() | ADDED_SINCE
     differ = {
         k: (now["summary"][k], v) for k, v in reference.items() if not _close(now["summary"][k], v)
     }
