@@ -56,11 +56,27 @@ TARGETS: dict[str, tuple[str, ...]] = {
 }
 
 
-def equivalent_mutants() -> set[str]:
-    """Mutant names listed in docs/mutation.md (`name` in the first column of a table)."""
+def equivalent_mutants() -> set[tuple[str, str, str]]:
+    """(function, removed line(s), added line(s)) of each mutant listed in docs/mutation.md
+    as equivalent: matched on the diff, not the mutant's number, which shifts whenever
+    the function changes."""
     if not LIST.exists():
         return set()
-    return set(re.findall(r"^\|\s*`([^`]+__mutmut_\d+)`", LIST.read_text(), re.M))
+    rows = re.findall(
+        r"^\|\s*`([^`]+)`\s*\|\s*`- (.*?)`\s*\|\s*`\+ (.*?)`\s*\|", LIST.read_text(), re.M
+    )
+    return {(f, m.replace("\\|", "|"), p.replace("\\|", "|")) for f, m, p in rows}
+
+
+def mutant_diff(copy: Path, name: str) -> tuple[str, str, str]:
+    """(function, removed, added) of a mutant, lines stripped and joined by " / "."""
+    mutmut = Path(sys.executable).with_name("mutmut")
+    diff = subprocess.run(
+        [str(mutmut), "show", name], cwd=copy, capture_output=True, text=True
+    ).stdout.splitlines()
+    minus = " / ".join(x[1:].strip() for x in diff if x.startswith("-") and not x.startswith("---"))
+    plus = " / ".join(x[1:].strip() for x in diff if x.startswith("+") and not x.startswith("+++"))
+    return re.sub(r"__mutmut_\d+$", "", name), minus, plus
 
 
 #: Kinds of mutant that change no behaviour, recognised from the mutant's diff (so that
@@ -92,14 +108,8 @@ EQUIVALENT_KINDS = (
 )
 
 
-def equivalent_kind(copy: Path, name: str) -> str | None:
+def equivalent_kind(minus: str, plus: str) -> str | None:
     """The EQUIVALENT_KINDS entry a survivor's diff matches, if any."""
-    mutmut = Path(sys.executable).with_name("mutmut")
-    diff = subprocess.run(
-        [str(mutmut), "show", name], cwd=copy, capture_output=True, text=True
-    ).stdout.splitlines()
-    minus = "\n".join(x for x in diff if x.startswith("-") and not x.startswith("---"))
-    plus = "\n".join(x for x in diff if x.startswith("+") and not x.startswith("+++"))
     for kind, _, matches in EQUIVALENT_KINDS:
         if minus and matches(minus, plus):
             return kind
@@ -140,12 +150,19 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
         tail = (done.stdout + done.stderr).strip().replace("\r", "\n").splitlines()[-5:]
         raise RuntimeError(f"mutmut did not finish {module}: " + " / ".join(tail))
     survivors = sorted(k for k, c in codes.items() if c == 0)
-    kinds = {name: equivalent_kind(copy, name) for name in survivors}
+    listed = equivalent_mutants()
+    diffs = {name: mutant_diff(copy, name) for name in survivors}
+    equivalent = [
+        name
+        for name, (func, minus, plus) in diffs.items()
+        if (func, minus, plus) in listed or equivalent_kind(minus, plus) is not None
+    ]
     return {
         "total": len(codes),
         "killed": sum(1 for c in codes.values() if c not in (0, None)),
-        "survivors": [name for name in survivors if kinds[name] is None],
-        "equivalent_by_kind": [name for name in survivors if kinds[name] is not None],
+        "survivors": [name for name in survivors if name not in equivalent],
+        "equivalent": equivalent,
+        "diffs": diffs,
         "seconds": seconds,
     }
 
@@ -160,15 +177,13 @@ def main() -> int:
         for m, t in TARGETS.items()
         if not args.modules or Path(m).stem in args.modules.split(",")
     }
-    equivalent = equivalent_mutants()
     workdir = Path(args.keep or tempfile.mkdtemp(prefix="afp_mutate_"))
     workdir.mkdir(parents=True, exist_ok=True)
     rows, failed = [], False
     try:
         for module, tests in chosen.items():
             r = run_module(module, tests, workdir)
-            listed = [s for s in r["survivors"] if s in equivalent] + r["equivalent_by_kind"]
-            open_ = [s for s in r["survivors"] if s not in equivalent]
+            listed, open_ = r["equivalent"], r["survivors"]
             scored = r["total"] - len(listed)
             score = r["killed"] / scored if scored else 1.0
             failed |= score < BAR
@@ -179,7 +194,8 @@ def main() -> int:
                 flush=True,
             )
             for name in open_:
-                print(f"    survived: {name}")
+                _, minus, plus = r["diffs"][name]
+                print(f"    survived: {name}\n        - {minus}\n        + {plus}")
     finally:
         if not args.keep:
             shutil.rmtree(workdir, ignore_errors=True)
