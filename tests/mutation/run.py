@@ -34,20 +34,32 @@ LIST = ROOT / "docs" / "mutation.md"
 BAR = 0.90
 
 #: module → the test files that specify it.
+KERNELS = "tests/controllers/test_kernels.py"  # each compiled path against its reference
 TARGETS: dict[str, tuple[str, ...]] = {
-    "afp_drake/controllers/joint_pid.py": ("tests/controllers/test_joint_pid.py",),
+    "afp_drake/controllers/joint_pid.py": ("tests/controllers/test_joint_pid.py", KERNELS),
     "afp_drake/controllers/force_pi.py": ("tests/controllers/test_force_pi.py",),
     "afp_drake/controllers/neural_net.py": ("tests/controllers/test_neural_net.py",),
     "afp_drake/controllers/backprop_compensator.py": (
         "tests/controllers/test_backprop_compensator.py",
+        KERNELS,
     ),
-    "afp_drake/controllers/selection_mixer.py": ("tests/controllers/test_selection_mixer.py",),
-    "afp_drake/controllers/hybrid_reference.py": ("tests/controllers/test_hybrid_reference.py",),
+    "afp_drake/controllers/selection_mixer.py": (
+        "tests/controllers/test_selection_mixer.py",
+        KERNELS,
+    ),
+    "afp_drake/controllers/hybrid_reference.py": (
+        "tests/controllers/test_hybrid_reference.py",
+        KERNELS,
+    ),
     "afp_drake/controllers/contact_state.py": ("tests/controllers/test_contact_state.py",),
     "afp_drake/controllers/perturbation_source.py": (
         "tests/controllers/test_perturbation_source.py",
     ),
-    "afp_drake/cell/ft_sensor.py": ("tests/test_ft_sensor_wrench.py", "tests/test_cell.py"),
+    "afp_drake/cell/ft_sensor.py": (
+        "tests/test_ft_sensor_wrench.py",
+        "tests/test_cell.py",
+        "tests/test_ft_kernel.py",
+    ),
     "afp_drake/runs/metrics.py": (
         "tests/test_metrics.py",
         "tests/test_metrics_two_courses.py",
