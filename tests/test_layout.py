@@ -97,7 +97,16 @@ def test_the_repository_cites_no_document_outside_it():
     cited = [
         f"{f.relative_to(root)}: {word}"
         for f in files
-        for word in ("SPEC", "STYLE.md", "../shared", "toolpath-notes", "lwa4p-parameters")
+        for word in (
+            "SPEC",
+            "STYLE.md",
+            "../shared",
+            "toolpath-notes",
+            "lwa4p-parameters",
+            "drake-notes",
+            "the notes'",
+            "The notes'",
+        )
         if word in f.read_text()
     ]
     assert cited == []

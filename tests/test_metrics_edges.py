@@ -297,3 +297,16 @@ def test_durations_are_counted_in_samples_times_the_period_from_any_start_time()
     assert out["contact_phase_s"] == pytest.approx(0.7)  # 0.3 s → 1.0 s
     assert out["pre_course_contact_s"] == pytest.approx(0.05)
     assert out["first_contact_s"] == pytest.approx(50.3)
+
+
+def test_a_course_of_one_sample_is_summarised():
+    """The first course's window is found from its first sample, even when it is the only
+    one on the course."""
+    s = signals(100)
+    s.on_course = np.zeros(100, dtype=bool)
+    s.on_course[40] = True
+    s.in_contact = np.zeros(100, dtype=bool)
+    s.in_contact[40] = True
+    out = summarize(s)
+    assert out["first_contact_s"] == pytest.approx(0.04)
+    assert out["contact_phase_s"] == pytest.approx(1e-3)

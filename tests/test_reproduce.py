@@ -118,3 +118,27 @@ def test_readme_claims_table_is_generated_from_the_committed_summaries():
     root = Path(__file__).resolve().parents[1]
     rows = json.loads((root / "docs" / "reproduce_summaries.json").read_text())
     assert readme_block(root / "README.md") == claims_markdown(claims(rows))
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("{not json", "summaries.json: not JSON"),
+        ('{"a": 1}', "expected a list of run summaries"),
+        (
+            '[{"scenario": "II", "test": 1, "controller": "pid-nn", "rmse_xyz_m": 1e-4}]',
+            "lacks a field",
+        ),
+    ],
+)
+def test_claims_from_a_bad_summaries_file_is_one_clear_error(tmp_path, text, message):
+    import argparse
+
+    from afp_drake.errors import AfpInputError
+    from afp_drake.runs.claims import _run_cli
+
+    (tmp_path / "summaries.json").write_text(text)
+    with pytest.raises(AfpInputError, match=message):
+        _run_cli(argparse.Namespace(source=str(tmp_path), readme="", keep_summaries=""))
+    with pytest.raises(AfpInputError, match="run afp-drake reproduce"):
+        _run_cli(argparse.Namespace(source=str(tmp_path / "none"), readme="", keep_summaries=""))

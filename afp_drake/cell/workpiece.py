@@ -8,7 +8,7 @@ YAML). Its default puts the blade's centre at (0.35, 0, 0.18) m, turned 90° abo
 placements with inverse kinematics found it the one where all six courses, with their
 approach, retract and transfer, are reachable with the tool normal to the surface
 (≥ 0.5 rad from every joint limit) and the arm's links stay ≥ 36 mm clear of the blade.
-The notes' (0.45, 0, 0.206) with the axes of W leaves T2-T6's far ends out of reach.
+A placement at (0.45, 0, 0.206) m with the axes of W leaves T2-T6's far ends out of reach.
 
 The paper cut 41 courses and ran six of them (T1–T6) without saying which. Ours:
 

@@ -37,9 +37,9 @@ from afp_drake.planning.trajectory import TrajectoryConfig
 CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn")
 #: What each controller preset is (`--help`, the README, the run summary).
 CONTROLLER_HELP = {
-    "pid": "PID/PI, the paper's gains",
-    "pid-nn": "PID/PI + NN compensators, the paper's gains",
-    "pid-tuned": "PID/PI, tuned joint gains (TUNED_PID_GAINS), no NN",
+    "pid": "PID/PI, the paper's joint PID gains",
+    "pid-nn": "PID/PI + NN compensators, the paper's joint PID gains",
+    "pid-tuned": "PID/PI, tuned joint gains (K_p twice the paper's, K_i 5), no NN",
     "pid-tuned-nn": "PID/PI + NN compensators on the tuned joint gains",
 }
 #: The tuned PID/PI baseline (README "A tuned PID/PI baseline"): the sweep

@@ -24,6 +24,7 @@ def harness(dut, f_d, f, in_contact):
     [
         ([90, 90, 60, 60, 60, 60], [0.2] * 6),  # the paper's joint-mode gains
         ([4.0], [10.0]),  # task mode: one channel (its own float code path)
+        ([4.0, 2.0], [10.0, 1.0]),  # two channels (the vector path, as any n > 1)
     ],
 )
 def test_output_is_the_pi_law_per_channel(kp, ki):
