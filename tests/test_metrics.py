@@ -41,10 +41,12 @@ def test_settling_time_and_rising_edges():
     assert count_rising(np.array([0, 1, 1, 0, 1, 0, 0, 1], dtype=bool)) == 3
 
 
-def make_signals(n=1000, dt=1e-3):
-    t = np.arange(n) * dt
-    on = t >= 0.2  # course from 0.2 s
-    contact = t >= 0.3  # touching from 0.3 s
+def make_signals(n=1000, dt=1e-3, t0=0.0, course="T1"):
+    """A run of n samples: a course from 0.2 s, touching from 0.3 s at 10.5 N, 1 mm off
+    (5 mm before the touch)."""
+    t = t0 + np.arange(n) * dt
+    on = t >= t0 + 0.2  # course from 0.2 s
+    contact = t >= t0 + 0.3  # touching from 0.3 s
     p_d = np.c_[t, np.zeros(n), np.zeros(n)]
     p = p_d + np.where(contact, 1e-3, 5e-3)[:, None] * np.array([0.0, 1.0, 0.0])
     f = np.where(contact, 10.5, 0.0)
@@ -63,7 +65,7 @@ def make_signals(n=1000, dt=1e-3):
         saturated=np.zeros(n),
         nn_diverged=np.zeros(n, dtype=bool),
         course_index=np.zeros(n),
-        course_names=["T1"],
+        course_names=[course],
     )
 
 

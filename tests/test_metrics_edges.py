@@ -6,9 +6,9 @@ import warnings
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from test_metrics import make_signals
 
 from afp_drake.runs.metrics import (
-    RunSignals,
     count_rising,
     deviation_angle_deg,
     force_peak,
@@ -20,27 +20,8 @@ from afp_drake.runs.metrics import (
 
 
 def signals(n=1000, dt=1e-3, t0=0.0):
-    """A run of n samples: a course from 0.2 s, touching from 0.3 s at 10.5 N, 1 mm off."""
-    t = t0 + np.arange(n) * dt
-    on = t >= t0 + 0.2
-    contact = t >= t0 + 0.3
-    p_d = np.c_[t, np.zeros(n), np.zeros(n)]
-    p = p_d + np.where(contact, 1e-3, 5e-3)[:, None] * np.array([0.0, 1.0, 0.0])
-    return RunSignals(
-        t=t,
-        p_contact=p,
-        p_desired=p_d,
-        on_course=on,
-        in_contact=contact,
-        f_normal=np.where(contact, 10.5, 0.0),
-        f_desired=10.0,
-        tool_axis=np.tile([0.0, 0.0, -1.0], (n, 1)),
-        normal=np.tile([0.0, 0.0, 1.0], (n, 1)),
-        saturated=np.zeros(n),
-        nn_diverged=np.zeros(n, dtype=bool),
-        course_index=np.zeros(n),
-        course_names=["T01"],
-    )
+    """test_metrics' run, its course named as `paths` names courses."""
+    return make_signals(n, dt, t0, course="T01")
 
 
 def test_rmse_of_one_sample_is_its_distance_and_of_none_is_nan():

@@ -54,7 +54,7 @@ class HybridPositionReference(ParameterizedSystem):
         compiled: bool = USE_KERNELS,
     ) -> None:
         """compiled: compute with the kernel `kernels.hybrid_reference` (default); False
-        runs the numpy reference `_calc_numpy`."""
+        runs the numpy reference `_selected_numpy`."""
         super().__init__()
         self._compiled = bool(compiled)
         owner = type(self).__name__
@@ -94,32 +94,6 @@ class HybridPositionReference(ParameterizedSystem):
         p.mu_sq = float(p.damping[0]) ** 2
 
     def _calc(self, context: Context, value) -> None:
-        if not self._compiled:
-            self._calc_numpy(context, value)
-            return
-        q_d = self._q_d.Eval(context)
-        v_d = self._v_d.Eval(context)
-        if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5:
-            value.set_value((q_d, v_d))
-            return
-        p = self._params(context)
-        n = self._n
-        out, ok = kernels.hybrid_reference(
-            q_d,
-            v_d,
-            self._q.Eval(context),
-            self._v.Eval(context),
-            self._J.Eval(context).reshape(6, n),
-            p.keep,
-            p.mu_sq,
-        )
-        if not ok:  # not positive definite (μ = 0 at a singularity): least squares
-            self._calc_numpy(context, value)
-            return
-        value.set_value((out[:n], out[n:]))
-
-    def _calc_numpy(self, context: Context, value) -> None:
-        """The numpy reference of the kernel (damped_solve falls back to least squares)."""
         q_d = self._q_d.Eval(context)
         v_d = self._v_d.Eval(context)
         if self._enabled.HasValue(context) and self._enabled.Eval(context)[0] <= 0.5:
@@ -129,9 +103,20 @@ class HybridPositionReference(ParameterizedSystem):
         q = self._q.Eval(context)
         v = self._v.Eval(context)
         J = self._J.Eval(context).reshape(6, self._n)
+        if self._compiled:
+            out, ok = kernels.hybrid_reference(q_d, v_d, q, v, J, p.keep, p.mu_sq)
+            if ok:
+                value.set_value((out[: self._n], out[self._n :]))
+                return
+            # not positive definite (μ = 0 at a singularity): the reference's least squares
+        value.set_value(self._selected_numpy(q_d, v_d, q, v, J, p))
+
+    @staticmethod
+    def _selected_numpy(q_d, v_d, q, v, J, p) -> tuple[np.ndarray, np.ndarray]:
+        """The numpy reference of the kernel (damped_solve falls back to least squares)."""
         E = np.column_stack([q_d - q, v_d - v])
         ex = J @ E  # task-frame errors (position, velocity)
         ex *= p.keep[:, None]
         # e_q' = (JᵀJ + μ² I)⁻¹ Jᵀ e_x' (damped least squares; = J⁻¹ e_x' away from singularities)
         e = damped_solve(J.T, p.mu_sq_eye, J.T @ ex)
-        value.set_value((q + e[:, 0], v + e[:, 1]))
+        return q + e[:, 0], v + e[:, 1]
