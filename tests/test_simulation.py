@@ -330,7 +330,8 @@ def test_scenario_ii_test1_pid_nn_rmse_over_the_papers_200_s(tmp_path):
 def test_scenario_i_each_course(tmp_path):
     s = run_simulation(preset("I", 1, "pid-nn"), tmp_path, progress=False, figures=False).summary
     courses = s["per_course"]
-    assert [c["course"] for c in courses] == ["T1", "T2", "T3", "T4", "T5", "T6"]
+    assert [c["course"] for c in courses] == ["T36", "T30", "T24", "T18", "T12", "T06"]
+    assert [c["alias"] for c in courses] == ["T1", "T2", "T3", "T4", "T5", "T6"]
     for c in courses:
         assert c["contact"], c
         assert c["rmse_xyz_m"] <= 0.5e-3, c

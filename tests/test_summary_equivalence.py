@@ -105,11 +105,29 @@ ADDED_SINCE = {
     "overshoot_axis_pct",
     "nn_position_weight_norm_max",
     "nn_force_weight_norm_max",
+    "courses",
+    "course_aliases",
 }
+
+
+def _as_before(summary: dict) -> dict:
+    """The summary in the fixture's naming: its per-course rows named by the paper's label
+    (T1), which is now the alias of the course name (T36)."""
+    out = dict(summary)
+    out["per_course"] = [
+        {
+            **{k: v for k, v in row.items() if k != "alias"},
+            "course": row.get("alias", row["course"]),
+        }
+        for row in summary.get("per_course", [])
+    ]
+    return out
 
 
 def test_summary_is_unchanged(now_and_before):
     now, before = now_and_before
+    now = {**now, "summary": _as_before(now["summary"])}
+    assert now["summary"]["course_aliases"] == {"T36": "T1"}
     reference = before["summary"]
     # Every field of the reference, the same; fields added since are named here.
     assert now["summary"].keys() == reference.keys() | ADDED_SINCE

@@ -189,7 +189,8 @@ def test_default_blade_placement_reaches_all_six_courses():
     config = preset("I", 1, "pid-nn")
     cell = add_afp_cell(DiagramBuilder(), config.cell)
     paths = scenario_paths(config)
-    assert [p.name for p in paths] == ["T1", "T2", "T3", "T4", "T5", "T6"]
+    # Named as the plan names them; the paper's T1-T6 are their aliases.
+    assert [p.name for p in paths] == ["T36", "T30", "T24", "T18", "T12", "T06"]
     traj = plan_afp_trajectory(cell, paths, None, config.trajectory)
     assert len(traj.reference.course_segments()) == 6
     margin = config.trajectory.joint_margin

@@ -57,10 +57,15 @@ class PartPlacement:
     Attributes:
         p_WP: position of P's origin (the blade's bounding-box centre) in W, metres.
         rpy_WP_deg: roll, pitch, yaw of P in W (fixed-axis x-y-z), degrees.
+        auto: the pose is searched for the courses to lay (p_WP, rpy_WP_deg unused).
     """
 
     p_WP: list[float] = field(default_factory=lambda: [0.35, 0.0, 0.18])
     rpy_WP_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 90.0])
+    #: Search the pose instead (`afp-drake simulate --placement auto`, the default for a
+    #: user's part; afp_drake.planning.placement): the run uses, prints and saves the pose
+    #: it finds, with `auto: false`.
+    auto: bool = False
 
     def X_WP(self) -> RigidTransform:
         return RigidTransform(RollPitchYaw(np.radians(self.rpy_WP_deg)), np.asarray(self.p_WP))

@@ -14,6 +14,7 @@ one preset per scenario / test / controller (docs/design.md §5).
 # run time and needs them as types, not strings.
 import copy
 import dataclasses
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,6 +57,13 @@ def uses_nn(controller: str) -> bool:
 
 
 SCENARIOS = ("I", "II")
+#: The scenario of a user's part (`afp-drake simulate --part PART.stl`): its own courses,
+#: planned as `afp-drake paths` plans them, laid under the paper's controller.
+PART_SCENARIO = "part"
+#: Every scenario name scenario.name takes.
+SCENARIO_NAMES = (*SCENARIOS, PART_SCENARIO)
+#: scenario.courses for every course of the part.
+ALL_COURSES = "all"
 TESTS = (1, 2, 3)
 #: The run when nothing names one: the CLI, a config file without a scenario, preset().
 DEFAULT_SCENARIO, DEFAULT_TEST, DEFAULT_CONTROLLER = "II", 3, "pid-nn"
@@ -221,13 +229,46 @@ class PerturbationConfig:
 
 
 @dataclass
-class ScenarioConfig:
-    """What is run: the paper's scenario and test, its courses and its start."""
+class ToolpathConfig:
+    """How a user's part is cut into courses, as `afp-drake paths` cuts it (its flags:
+    --spacing, --n-max, --method, --max-tilt; afp_drake.paths.toolpaths.ToolpathParams)."""
 
-    name: str = "II"  # "I" (T1–T6, no perturbation) or "II" (T1, tests 1/2/3)
+    spacing: float = 0.010  # m, tow width: the distance between courses
+    n_max: int = 100  # every course gets fewer points than this
+    method: str = "slice"  # "slice" (any mesh) or "vertices" (the paper's vertex rows)
+    max_tilt_deg: float = 60.0  # deg: faces tilted further from the tool are not laid
+
+    def params(self):
+        from afp_drake.paths.toolpaths import ToolpathParams
+
+        return ToolpathParams(
+            spacing=float(self.spacing),
+            n_max=int(self.n_max),
+            method=self.method,
+            max_tilt_deg=float(self.max_tilt_deg),
+        )
+
+
+@dataclass
+class ScenarioConfig:
+    """What is run: the paper's scenario and test, or a user's part, its courses and its
+    start."""
+
+    #: "I" (T1–T6, no perturbation), "II" (T1, tests 1/2/3) or "part" (cell.part.stl's own
+    #: courses)
+    name: str = "II"
     test: int = 3  # Scenario II: 1, 2, 3 = a 0, 1, 5 N perturbation
-    #: Scenario course labels (T1-T6, see workpiece.SCENARIO_COURSES).
+    #: The courses laid, named as `afp-drake paths` names them (T01, T02, …). On the
+    #: bundled blade the paper's T1–T6 are aliases (workpiece.SCENARIO_COURSES: T1 is
+    #: T36, …, T6 is T06). A part's run: ["all"] for every course; [] for the two middle
+    #: ones. The courses are laid in the part's course order (Scenario I: as listed).
     courses: list[str] = field(default_factory=lambda: ["T1"])
+    #: A part's run: lay the courses that can be laid and list the others in the summary
+    #: (skipped_courses) instead of stopping at the first one that cannot.
+    skip_unreachable: bool = False
+    #: A part's run: how its courses are planned (ignored by Scenarios I and II, whose
+    #: courses are the bundled blade's default plan).
+    toolpaths: ToolpathConfig = field(default_factory=ToolpathConfig)
     #: Initial tool position relative to the first course's start, world axes (m); the
     #: orientation is the tool normal at that start.
     initial_offset: list[float] = field(default_factory=lambda: list(PAPER_INITIAL_OFFSET["II"]))
@@ -278,17 +319,20 @@ def preset(
     """
     if test is None:
         test = DEFAULT_TEST if scenario == "II" else 1
-    if scenario not in SCENARIOS:
-        raise AfpInputError(f"scenario {scenario!r} is unknown; use one of {', '.join(SCENARIOS)}")
+    if scenario not in SCENARIO_NAMES:
+        raise AfpInputError(
+            f"scenario {scenario!r} is unknown; use one of {', '.join(SCENARIO_NAMES)}"
+        )
     if controller not in CONTROLLERS:
         raise AfpInputError(
             f"controller {controller!r} is unknown; use one of {', '.join(CONTROLLERS)}"
         )
     if scenario == "II" and test not in TESTS:
         raise AfpInputError(f"test {test!r} is unknown for Scenario II; use 1, 2 or 3")
-    if scenario == "I" and test != 1:
+    if scenario != "II" and test != 1:
+        which = "Scenario I has" if scenario == "I" else "a part's run has"
         raise AfpInputError(
-            f"test {test!r}: Scenario I has one test (1); the tests 1/2/3 are Scenario II's"
+            f"test {test!r}: {which} one test (1); the tests 1/2/3 are Scenario II's"
         )
     config = SimulationConfig()
     config.controller.type = controller
@@ -297,8 +341,18 @@ def preset(
         config.controller.pid.ki = list(TUNED_PID_GAINS["ki"])
     s = config.scenario
     s.name = scenario
-    s.initial_offset = list(PAPER_INITIAL_OFFSET[scenario])
-    if scenario == "I":
+    s.initial_offset = list(PAPER_INITIAL_OFFSET.get(scenario, PAPER_INITIAL_OFFSET["I"]))
+    if scenario == PART_SCENARIO:
+        # A user's part: its two middle courses, placed by the search, started as
+        # Scenario I starts (4.4 mm above the first course's start), no perturbation.
+        s.test = 1
+        s.courses = []
+        s.initial_offset = list(PAPER_INITIAL_OFFSET["I"])
+        s.perturbation.amplitude = 0.0
+        config.trajectory.touchdown_hold = 0.5
+        config.cell.part = PartConfig(stl="", collision_faces=BLADE_COLLISION_FACES)
+        config.cell.part.placement.auto = True
+    elif scenario == "I":
         s.test = 1
         s.courses = list(SCENARIO_COURSES)  # T1…T6, no perturbation
         s.perturbation.amplitude = 0.0
@@ -309,6 +363,40 @@ def preset(
         s.courses = ["T1"]
         s.perturbation.amplitude = TEST_AMPLITUDE_N[int(test)]
     return config
+
+
+#: How a course is named: T and its number (T01, T36) as `afp-drake paths` names it.
+COURSE_NAME = re.compile(r"^T\d+$")
+
+
+def validate_course_names(s: ScenarioConfig) -> None:
+    """The form of scenario.courses (whether the part has them is checked when its courses
+    are planned, afp_drake.runs.scenario)."""
+    if s.name != PART_SCENARIO and not s.courses:
+        raise AfpInputError(
+            "scenario.courses is empty; give at least one course (T1-T6, or a course name "
+            "of the bundled blade's plan, T01-T41)"
+        )
+    for name in s.courses:
+        if name == ALL_COURSES:
+            if len(s.courses) > 1:
+                raise AfpInputError(
+                    f"scenario.courses = {s.courses}: 'all' stands alone (every course)"
+                )
+            if s.name != PART_SCENARIO:
+                raise AfpInputError(
+                    "scenario.courses = ['all'] is for a part's run; the paper's scenarios "
+                    "lay T1-T6 (Scenario I) or T1 (Scenario II)"
+                )
+            continue
+        if not COURSE_NAME.match(name):
+            raise AfpInputError(
+                f"scenario.courses: {name!r} is not a course name; courses are named T01, "
+                "T02, … as `afp-drake paths` writes them (T1-T6 are the bundled blade's "
+                "scenario aliases), or 'all'"
+            )
+    if len(set(s.courses)) != len(s.courses):
+        raise AfpInputError(f"scenario.courses = {s.courses} names a course twice")
 
 
 def _vector(name: str, value, n: int | None = None, nonnegative=False, positive=False):
@@ -328,22 +416,28 @@ def _vector(name: str, value, n: int | None = None, nonnegative=False, positive=
 def validate_config(config: SimulationConfig) -> None:
     """Checks every field; raises one AfpInputError naming the first bad one."""
     s, c = config.scenario, config.controller
-    if s.name not in SCENARIOS:
-        raise AfpInputError(f"scenario.name = {s.name!r}; use one of {', '.join(SCENARIOS)}")
+    if s.name not in SCENARIO_NAMES:
+        raise AfpInputError(f"scenario.name = {s.name!r}; use one of {', '.join(SCENARIO_NAMES)}")
     if s.test not in TESTS:
         raise AfpInputError(f"scenario.test = {s.test!r}; use 1, 2 or 3")
-    if s.name == "I" and s.test != 1:
+    if s.name != "II" and s.test != 1:
+        which = "Scenario I has" if s.name == "I" else "a part's run has"
         raise AfpInputError(
-            f"scenario.test = {s.test!r}: Scenario I has one test (1); tests 2 and 3 are "
-            "Scenario II's"
+            f"scenario.test = {s.test!r}: {which} one test (1); tests 2 and 3 are Scenario II's"
         )
-    if not s.courses:
-        raise AfpInputError("scenario.courses is empty; give at least one of T1-T6")
-    for label in s.courses:
-        if label not in SCENARIO_COURSES:
-            raise AfpInputError(
-                f"scenario.courses: {label!r} is unknown; use {', '.join(SCENARIO_COURSES)}"
-            )
+    validate_course_names(s)
+    t = s.toolpaths
+    if s.name == PART_SCENARIO:
+        try:
+            t.params().validate()
+        except AfpInputError as e:
+            raise AfpInputError(f"scenario.toolpaths.{e}") from None
+    if s.name != PART_SCENARIO and config.cell.part.placement.auto:
+        raise AfpInputError(
+            "cell.part.placement.auto = true: the paper's scenarios keep the bundled blade's "
+            "placement; a searched placement is for a part's run (scenario.name: part, or "
+            "afp-drake simulate --part PART.stl)"
+        )
     _vector("scenario.initial_offset", s.initial_offset, 3)
     if s.initial_position:
         _vector("scenario.initial_position", s.initial_position, 3)

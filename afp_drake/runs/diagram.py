@@ -68,6 +68,7 @@ from afp_drake.runs.log_signals import DIAGNOSTIC_LOGS, DIAGNOSTICS_EVERY, METRI
 from afp_drake.runs.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
     ScenarioPlan,
     plan_scenario,
+    resolve_placement,
     run_end_time,
     scenario_paths,
 )
@@ -85,6 +86,12 @@ class AfpHandles:
     q0: np.ndarray  # initial robot configuration
     X_WC0: RigidTransform  # initial tool pose
     initial_error_m: float
+    #: course name → the paper's label (the bundled blade's T1–T6), e.g. {"T36": "T1"}
+    aliases: dict = field(default_factory=dict)
+    #: courses left out by scenario.skip_unreachable (placement.CourseProblem)
+    skipped: list = field(default_factory=list)
+    #: the searched placement (placement.PlacementChoice) when cell.part.placement.auto
+    placement: object = None
     systems: dict = field(default_factory=dict)
     loggers: dict = field(default_factory=dict)
     visualizer: MeshcatVisualizer | None = None
@@ -110,6 +117,7 @@ def build_afp_diagram(
         initial configuration that `set_initial_state` puts in a Context.
     """
     validate_config(config)
+    config, placement = resolve_placement(config)
     builder = DiagramBuilder()
     cell = add_afp_cell(builder, config.cell)
     plan = plan_scenario(cell, config)
@@ -132,6 +140,9 @@ def build_afp_diagram(
         q0=plan.q0,
         X_WC0=plan.X_WC0,
         initial_error_m=plan.initial_error_m,
+        aliases=plan.aliases,
+        skipped=plan.skipped,
+        placement=placement,
         systems=systems,
         loggers=loggers,
         visualizer=visualizer,

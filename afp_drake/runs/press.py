@@ -10,12 +10,17 @@ Jacobian, and a soft joint PD that only keeps the arm from drifting). Everything
 loop except the F/T sensor is a Drake C++ system, so this also serves to measure the
 plant's own step cost (benchmarks/contact_step.py).
 
-Command: `afp-drake press [--part STL] [--force 10] [--duration 2]`.
+Command: `afp-drake press [--part STL [--point X Y Z] [--course T07]] [--force 10]
+[--duration 2]`. A part is placed as `afp-drake simulate --part` places it (the same
+search, or `--placement`), and pressed at the middle of its middle course, or of
+`--course`, or at `--point`, given in the part's frame (the STL's coordinates, metres):
+the surface point nearest it, with the tool along that face's normal.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass
@@ -74,8 +79,11 @@ def build_press_demo(
     builder = DiagramBuilder()
     cell = add_afp_cell(builder, config)
     plant = cell.plant
-    X_WC = RigidTransform(R_WC_from_normal_tangent(n_W, t_W), np.asarray(p_WQ, dtype=float))
-    q_star, ok = solve_tool_pose(plant, cell.contact_frame, X_WC, Q_SEED_TOOL_DOWN)
+    for feed in (t_W, -np.asarray(t_W)):  # either roller yaw
+        X_WC = RigidTransform(R_WC_from_normal_tangent(n_W, feed), np.asarray(p_WQ, dtype=float))
+        q_star, ok = solve_tool_pose(plant, cell.contact_frame, X_WC, Q_SEED_TOOL_DOWN)
+        if ok:
+            break
     if not ok:
         raise AfpInputError(
             f"press point {np.round(p_WQ, 4).tolist()} with normal {np.round(n_W, 3).tolist()} "
@@ -126,6 +134,66 @@ def contact_force_W(cell: CellHandles, plant_context) -> np.ndarray:
     return total
 
 
+def part_press_point(
+    part: PartConfig, point_P=None, course: str = "", placement: str = ""
+) -> tuple[PartConfig, np.ndarray, np.ndarray, np.ndarray, str]:
+    """(part placed, p_WQ, n_W, t_W, a line saying where): the part placed as a part's
+    simulation places it, and the press point: the middle of `course` (default: the
+    part's middle course) or the surface point nearest `point_P` (part frame, m)."""
+    from afp_drake.runs.config import preset
+    from afp_drake.runs.resolve import with_values
+    from afp_drake.runs.scenario import part_courses, resolve_placement
+
+    config = preset("part")
+    config.cell.part = dataclasses.replace(
+        part, placement=config.cell.part.placement, collision_faces=0
+    )
+    if course:
+        config.scenario.courses = [course]
+    if placement and placement != "auto":
+        try:
+            x, y, z, yaw = (float(v) for v in placement.split(","))
+        except ValueError:
+            raise AfpInputError(
+                f"--placement {placement!r}: give 'auto' or X,Y,Z,YAW_DEG (m, deg)"
+            ) from None
+        config = with_values(
+            config,
+            {
+                "cell.part.placement.p_WP": [x, y, z],
+                "cell.part.placement.rpy_WP_deg": [0.0, 0.0, yaw],
+                "cell.part.placement.auto": False,
+            },
+            "--placement",
+        )
+    config, choice = resolve_placement(config)
+    X_WP = config.cell.part.placement.X_WP()
+    R_WP = X_WP.rotation().matrix()
+    mesh, courses = part_courses(config)
+    from afp_drake.runs.scenario import course_names
+
+    name = course_names(config, courses)[0][0]
+    chosen = {c.name: c for c in courses}[name]
+    if point_P is None:
+        k = int(np.argmin(np.abs(chosen.arc_length - chosen.arc_length[-1] / 2)))
+        p_P, n_P, t_P = chosen.positions[k], chosen.normals[k], chosen.tangents[k]
+        where = f"course {name}, its middle (s = {chosen.arc_length[k]:.3f} m)"
+    else:
+        closest, _, face = mesh.mesh.nearest.on_surface(np.atleast_2d(point_P))
+        p_P, n_P = closest[0], mesh.mesh.face_normals[face[0]]
+        if n_P[2] < 0:
+            raise AfpInputError(
+                f"--point {list(point_P)}: the nearest surface point "
+                f"{np.round(p_P, 4).tolist()} (part frame) faces away from the tool (normal "
+                f"{np.round(n_P, 3).tolist()}); give a point near the layup skin (+z)"
+            )
+        t_P = chosen.tangents[len(chosen.tangents) // 2]
+        where = f"the surface point {np.round(p_P, 4).tolist()} m (part frame) nearest --point"
+    how = choice.describe() if choice is not None else "placement from --placement"
+    line = f"pressing at {where}; {how}"
+    return config.cell.part, X_WP @ p_P, R_WP @ n_P, R_WP @ t_P, line
+
+
 def run_press(demo: PressDemo, duration: float) -> dict:
     simulator = Simulator(demo.diagram)
     root = simulator.get_mutable_context()
@@ -164,13 +232,15 @@ def _run_cli(args: argparse.Namespace) -> int:
         part = PartConfig(stl=args.part, units=args.units)
         if not part_stl_path(part).exists():
             raise AfpInputError(missing_part_message(part, "--part"))
-        point = args.point if args.point is not None else [0.45, 0.0, 0.2]
-        p_WQ, n_W = np.array(point), np.array([0.0, 0.0, 1.0])
+        part, p_WQ, n_W, t_W, where = part_press_point(
+            part, args.point, args.course, args.placement
+        )
+        print(where)
     else:
-        if args.point is not None:
+        if args.point is not None or args.course or args.placement:
             raise AfpInputError(
-                "--point applies to a part given with --part; the default plate is pressed "
-                "at its centre"
+                "--point, --course and --placement apply to a part given with --part; the "
+                "default plate is pressed at its centre"
             )
         cache = PROJECT_ROOT / "cache"
         cache.mkdir(exist_ok=True)
@@ -178,7 +248,8 @@ def _run_cli(args: argparse.Namespace) -> int:
             stl=str(make_plate(cache / "plate.stl")), placement=PartPlacement(p_WP=[0.45, 0, 0.2])
         )
         p_WQ, n_W = np.array([0.45, 0.0, 0.2]), np.array([0.0, 0.0, 1.0])
-    demo = build_press_demo(part, p_WQ, n_W, np.array([-1.0, 0.0, 0.0]), args.force)
+        t_W = np.array([-1.0, 0.0, 0.0])
+    demo = build_press_demo(part, p_WQ, n_W, t_W, args.force)
     out = run_press(demo, args.duration)
     rtf = out["realtime_factor"]
     print(f"pressed {args.force:g} N for {args.duration:g} s (realtime factor {rtf:.2f})")
@@ -210,7 +281,22 @@ def register_cli(subparsers) -> None:
         nargs=3,
         default=None,
         metavar=("X", "Y", "Z"),
-        help="press point in world (m), with --part (default 0.45 0 0.2)",
+        help="with --part: the press point in the PART's frame (the STL's coordinates, in "
+        "metres after --units), pressed at the surface point nearest it along that face's "
+        "normal; default: the middle of the part's middle course",
+    )
+    p.add_argument(
+        "--course",
+        default="",
+        help="with --part: press at the middle of this course (T01, … as `afp-drake paths` "
+        "names them) instead of the middle course",
+    )
+    p.add_argument(
+        "--placement",
+        default="",
+        metavar="auto|X,Y,Z,YAW_DEG",
+        help="with --part: where the part goes in the cell, as for `afp-drake simulate` "
+        "(default auto: the pose simulate would search for the part's middle courses)",
     )
     p.add_argument("--force", type=float, default=10.0, help="press force (N)")
     p.add_argument("--duration", type=float, default=2.0, help="simulated time (s)")

@@ -26,6 +26,7 @@ from afp_drake.runs.config import (
     DEFAULT_CONTROLLER,
     DEFAULT_SCENARIO,
     DEFAULT_TEST,
+    PART_SCENARIO,
     TEST_AMPLITUDE_N,
     SimulationConfig,
     check_field_types,
@@ -61,6 +62,8 @@ class Resolved:
 
 
 def preset_label(scenario: str, test: int, controller: str) -> str:
+    if scenario == PART_SCENARIO:
+        return f"Part (its own courses, no perturbation), {controller}"
     if scenario == "I":
         return f"Scenario I (T1–T6, no perturbation), {controller}"
     return f"Scenario II Test {test} ({TEST_AMPLITUDE_N[test]:g} N perturbation), {controller}"
@@ -73,6 +76,7 @@ def resolve_config(
     config_file: str | Path | None = None,
     flags: dict[str, object] | None = None,
     sets: list[str] | tuple[str, ...] = (),
+    flag_names: dict[str, str] | None = None,
 ) -> Resolved:
     """The run's configuration by the rule of this module, validated.
 
@@ -81,6 +85,8 @@ def resolve_config(
         config_file: a YAML file overriding the fields it sets.
         flags: dotted keys set by command-line flags, e.g. {"scenario.duration": 5.0}.
         sets: "dotted.key=VALUE" strings (VALUE is YAML: 3, 1e-3, [1, 2, 3], pid).
+        flag_names: the flag that set a key of `flags` (default: --<last part of the key>),
+            e.g. {"cell.part.stl": "--part"}, named in the overrides and the errors.
     """
     data, text, path = {}, "", None
     if config_file:
@@ -109,11 +115,12 @@ def resolve_config(
         test_ = None
     if test_ is None:
         test_ = DEFAULT_TEST if name == "II" else 1
-    if name == "I" and int(test_) != 1:
+    if name in ("I", PART_SCENARIO) and int(test_) != 1:
         source = "--test" if test is not None else f"{path}: scenario.test"
+        which = "Scenario I has one test (1: T1–T6" if name == "I" else "a part's run has one "
+        which += ", no perturbation)" if name == "I" else "test (1: no perturbation)"
         raise AfpInputError(
-            f"{source} {test_}: Scenario I has one test (1: T1–T6, no perturbation); "
-            "the tests 1/2/3 (0/1/5 N) are Scenario II's"
+            f"{source} {test_}: {which}; the tests 1/2/3 (0/1/5 N) are Scenario II's"
         )
     base = preset(name, int(test_), picked["controller.type"])
     config = base
@@ -124,7 +131,7 @@ def resolve_config(
     config.controller.type = base.controller.type
     sources = {key: str(path) for key in _dotted_keys(data)}
     for key, value in (flags or {}).items():
-        flag = f"--{key.split('.')[-1].replace('_', '-')}"
+        flag = (flag_names or {}).get(key) or f"--{key.split('.')[-1].replace('_', '-')}"
         config = with_values(config, {key: value}, flag)
         sources[key] = flag
     for item in sets:

@@ -1,25 +1,43 @@
 """A scenario's plan: its courses in world, the timed reference, q_d(t) and the start.
 
+    config, choice = resolve_placement(config)   # a part's run: --placement auto
     plan = plan_scenario(cell, config)
 
-Scenario I lays T1–T6, Scenario II T1 (docs/design.md §5). The free-motion phase: by
+Scenario I lays T1–T6, Scenario II T1 (docs/design.md §5), both on the bundled blade,
+whose course names T36, T30, … the paper's labels T1–T6 stand for. A part's run
+(scenario.name "part") plans the part's courses as `afp-drake paths` does, places the part
+(searched, or as configured), checks each chosen course can be laid (reach, joint
+limits, clearance) and lays them in the part's course order. The free-motion phase: by
 default (`scenario.approach = "paper"`) q_d starts on the first course and the robot
 starts at the paper's initial tool pose, so the approach is the closed loop's response to
 the initial error; with `"planned"` the reference includes a planned approach from that
 pose.
 """
 
+import copy
 import dataclasses
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.plant import CellHandles, part_stl_path
+from afp_drake.cell.plant import CellHandles, add_afp_cell, part_stl_path
 from afp_drake.cell.press_rig import roller_compression
-from afp_drake.cell.workpiece import scenario_courses
+from afp_drake.cell.workpiece import BLADE_STL, SCENARIO_COURSES, PartPlacement
 from afp_drake.errors import AfpInputError
+from afp_drake.paths.mesh_io import PartMesh, load_part_mesh
+from afp_drake.paths.toolpath_io import Course
+from afp_drake.paths.toolpaths import ToolpathParams, plan_courses
 from afp_drake.planning.kinematics import Q_SEED_TOOL_DOWN
+from afp_drake.planning.placement import (
+    CourseProblem,
+    PlacementChoice,
+    check_courses,
+    choose_placement,
+)
 from afp_drake.planning.reference import CoursePath, tool_rotation
 from afp_drake.planning.trajectory import (
     JointTrajectory,
@@ -28,8 +46,10 @@ from afp_drake.planning.trajectory import (
     plan_afp_trajectory,
 )
 from afp_drake.runs.config import (
+    ALL_COURSES,
     MAX_DURATION_S,
     MAX_LOG_SAMPLES,
+    PART_SCENARIO,
     SimulationConfig,
     log_size_message,
 )
@@ -44,6 +64,10 @@ class ScenarioPlan:
     q0: np.ndarray  # initial robot configuration
     X_WC0: RigidTransform  # initial pose of the roller contact frame C
     initial_error_m: float  # |p_WC0 − the reference's first contact point|
+    #: course name → the paper's label it stands for (the bundled blade's T1–T6)
+    aliases: dict[str, str] = field(default_factory=dict)
+    #: the courses left out by scenario.skip_unreachable, and why
+    skipped: list[CourseProblem] = field(default_factory=list)
 
 
 def run_end_time(config: SimulationConfig, trajectory: JointTrajectory) -> float:
@@ -53,15 +77,145 @@ def run_end_time(config: SimulationConfig, trajectory: JointTrajectory) -> float
     return min(end, config.scenario.duration) if config.scenario.duration > 0 else end
 
 
-def scenario_paths(config: SimulationConfig) -> list[CoursePath]:
-    """The scenario's courses on the part, in world, as continuous paths."""
+@functools.lru_cache(maxsize=8)
+def _planned(path: Path, mtime: float, units: str, params: ToolpathParams):
+    part = load_part_mesh(path, units=units, facing=-params.unit_approach)
+    return part, plan_courses(part, params).courses
+
+
+def part_courses(config: SimulationConfig) -> tuple[PartMesh, list[Course]]:
+    """The part's mesh and its courses (part frame), planned as `afp-drake paths` plans
+    them: with scenario.toolpaths for a part's run, the default plan for Scenarios I and
+    II (the one the aliases T1–T6 name). Cached per file, units and parameters."""
     part = config.cell.part
-    courses = scenario_courses(part.placement, stl=part_stl_path(part))
+    path = part_stl_path(part)
+    if config.scenario.name == PART_SCENARIO:
+        params = config.scenario.toolpaths.params()
+    else:
+        params = ToolpathParams()
+    mesh, courses = _planned(path, path.stat().st_mtime, part.units, params)
+    if not courses:
+        raise AfpInputError(
+            f"{path}: no course could be laid on this part (see `afp-drake paths {path} "
+            "--out DIR` for what was cut and dropped)"
+        )
+    return mesh, courses
+
+
+def _is_bundled_blade(config: SimulationConfig) -> bool:
+    return part_stl_path(config.cell.part).resolve() == BLADE_STL.resolve()
+
+
+def course_names(config: SimulationConfig, courses: list[Course]) -> list[tuple[str, str]]:
+    """(course name, alias or "") of each course the run lays, in laying order; one
+    AfpInputError naming a course the part does not have and the ones it has."""
+    s = config.scenario
+    have = {c.name: i for i, c in enumerate(courses)}
+    span = f"{courses[0].name}-{courses[-1].name}"
+    if s.name == PART_SCENARIO and not s.courses:
+        mid = (len(courses) - 1) // 2
+        return [(c.name, "") for c in courses[mid : mid + 2]]
+    if s.courses == [ALL_COURSES]:
+        return [(c.name, "") for c in courses]
+    out = []
+    bundled = _is_bundled_blade(config)
+    for label in s.courses:
+        if label in have:
+            out.append((label, ""))
+        elif label in SCENARIO_COURSES and s.name != PART_SCENARIO and bundled:
+            out.append((SCENARIO_COURSES[label], label))
+        elif label in SCENARIO_COURSES:
+            where = (
+                "a part's run names courses as `afp-drake paths` does"
+                if s.name == PART_SCENARIO
+                else f"{part_stl_path(config.cell.part)} is not the bundled blade"
+            )
+            raise AfpInputError(
+                f"scenario.courses: {label!r} is one of the paper's labels T1-T6 of the "
+                f"bundled blade's courses ({label} is {SCENARIO_COURSES[label]}); {where}: "
+                f"this part's courses are {span}"
+            )
+        else:
+            raise AfpInputError(
+                f"scenario.courses: {label!r} is not a course of "
+                f"{part_stl_path(config.cell.part).name}; its {len(courses)} courses are "
+                f"{span} (`afp-drake paths` writes them)"
+            )
+    if s.name == PART_SCENARIO:  # the part's course order
+        out.sort(key=lambda pair: have[pair[0]])
+    return out
+
+
+def _path_in(course: Course, X_WP: RigidTransform, name: str) -> CoursePath:
+    R, p = X_WP.rotation().matrix(), X_WP.translation()
+    return CoursePath(course.positions @ R.T + p, course.normals @ R.T, name)
+
+
+def scenario_paths(config: SimulationConfig) -> list[CoursePath]:
+    """The run's courses on the part, in world, as continuous paths, each named by its
+    course name (the aliases: `scenario_aliases`)."""
+    if config.cell.part.placement.auto:
+        raise AfpInputError(
+            "cell.part.placement.auto: the placement is not chosen yet; call "
+            "afp_drake.runs.scenario.resolve_placement(config) first"
+        )
+    _, courses = part_courses(config)
+    by_name = {c.name: c for c in courses}
+    X_WP = config.cell.part.placement.X_WP()
     margin = config.scenario.course_end_margin
     return [
-        CoursePath(courses[label].positions, courses[label].normals, label).trimmed(margin)
-        for label in config.scenario.courses
+        _path_in(by_name[name], X_WP, name).trimmed(margin)
+        for name, _ in course_names(config, courses)
     ]
+
+
+def scenario_aliases(config: SimulationConfig) -> dict[str, str]:
+    """course name → the paper's label the run's config gave it (T36 → T1)."""
+    _, courses = part_courses(config)
+    return {name: alias for name, alias in course_names(config, courses) if alias}
+
+
+def _probe_cell(config: SimulationConfig) -> CellHandles:
+    """The arm and head without the part, for the placement's inverse kinematics."""
+    cell_config = copy.deepcopy(config.cell)
+    cell_config.part = dataclasses.replace(cell_config.part, stl="")
+    return add_afp_cell(DiagramBuilder(), cell_config)
+
+
+def resolve_placement(config: SimulationConfig) -> tuple[SimulationConfig, PlacementChoice | None]:
+    """With cell.part.placement.auto: a copy of `config` with the placement searched
+    (afp_drake.planning.placement.choose_placement) and `auto` off, and the choice;
+    otherwise `config` unchanged and None."""
+    if not config.cell.part.placement.auto:
+        return config, None
+    mesh, courses = part_courses(config)
+    by_name = {c.name: c for c in courses}
+    identity = RigidTransform()
+    margin = config.scenario.course_end_margin
+    paths_P = [
+        _path_in(by_name[name], identity, name).trimmed(margin)
+        for name, _ in course_names(config, courses)
+    ]
+    choice = choose_placement(
+        _probe_cell(config), mesh, paths_P, margin=config.trajectory.joint_margin
+    )
+    out = copy.deepcopy(config)
+    out.cell.part.placement = PartPlacement(
+        p_WP=[float(x) for x in choice.placement.p_WP],
+        rpy_WP_deg=[float(x) for x in choice.placement.rpy_WP_deg],
+        auto=False,
+    )
+    return out, choice
+
+
+def unreachable_message(problems: list[CourseProblem], total: int) -> str:
+    lines = [p.line() for p in problems]
+    return (
+        f"{len(problems)} of the {total} courses cannot be laid:\n  "
+        + "\n  ".join(lines)
+        + "\n(scenario.skip_unreachable / --skip-unreachable lays the others; "
+        "--placement X,Y,Z,YAW_DEG places the part yourself)"
+    )
 
 
 def _passes_for_duration(paths: list[CoursePath], config: SimulationConfig) -> list[CoursePath]:
@@ -75,7 +229,23 @@ def _passes_for_duration(paths: list[CoursePath], config: SimulationConfig) -> l
 
 def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
     """Plans the scenario's courses and start on `cell`; the run's size is checked."""
-    paths = _passes_for_duration(scenario_paths(config), config)
+    paths = scenario_paths(config)
+    skipped: list[CourseProblem] = []
+    if config.scenario.name == PART_SCENARIO:
+        mesh, _ = part_courses(config)
+        problems = check_courses(
+            cell,
+            paths,
+            mesh,
+            config.cell.part.placement.X_WP(),
+            margin=config.trajectory.joint_margin,
+        )
+        if problems and (not config.scenario.skip_unreachable or len(problems) == len(paths)):
+            raise AfpInputError(unreachable_message(problems, len(paths)))
+        skipped = problems
+        bad = {p.course for p in problems}
+        paths = [p for p in paths if p.name not in bad]
+    paths = _passes_for_duration(paths, config)
     s = config.scenario
     tc = config.trajectory
     if config.controller.reference_at_compression:  # the reference at f_d's compression
@@ -109,7 +279,7 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
         target = traj.reference.segments[0].contact_point(0.0)
     error = float(np.linalg.norm(p_init - target))
     _check_run_size(config, traj)
-    return ScenarioPlan(paths, traj, q0, X_WC0, error)
+    return ScenarioPlan(paths, traj, q0, X_WC0, error, scenario_aliases(config), skipped)
 
 
 def _check_run_size(config: SimulationConfig, trajectory: JointTrajectory) -> None:

@@ -22,12 +22,14 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from afp_drake.cell.plant import PROJECT_ROOT, part_stl_path
+from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
 from afp_drake.runs.config import (
     CONTROLLER_HELP,
     CONTROLLERS,
-    SCENARIOS,
+    PART_SCENARIO,
+    SCENARIO_NAMES,
     TEST_AMPLITUDE_N,
     SimulationConfig,
     uses_nn,
@@ -37,6 +39,7 @@ from afp_drake.runs.diagram import AfpHandles, build_afp_diagram, run_end_time, 
 from afp_drake.runs.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.runs.metrics import RunSignals, summarize
 from afp_drake.runs.resolve import describe_config, dump_with_provenance
+from afp_drake.runs.scenario import resolve_placement
 
 
 @dataclass
@@ -147,6 +150,7 @@ class AfpSimulation:
         t0 = time.perf_counter()
         self.config = config
         self.diagram, self.handles = build_afp_diagram(config, meshcat=meshcat)
+        self.config = self.handles.config  # with a searched placement filled in
         self.build_time_s = time.perf_counter() - t0
         self.simulator = Simulator(self.diagram)
         if config.realtime_rate > 0:
@@ -225,11 +229,48 @@ class AfpSimulation:
             build_time_s=self.build_time_s,
             completed=error is None,
         )
+        summary.update(course_summary(self.handles))
+        for row in summary.get("per_course", []):
+            if row["course"] in self.handles.aliases:
+                row["alias"] = self.handles.aliases[row["course"]]
         result = RunResult(summary=summary, log=log, handles=self.handles)
         if error is not None:
             summary["error"] = f"{type(error).__name__}: {error}"
             result.error = error
         return result
+
+
+def course_summary(handles: AfpHandles) -> dict:
+    """What the run laid: its courses (with the paper's alias of each, on the bundled
+    blade), the ones skipped and why, and for a part's run the part and its placement."""
+    c = handles.config
+    laid = list(dict.fromkeys(p.name for p in handles.paths))
+    out: dict = {"courses": laid}
+    if handles.aliases:
+        out["course_aliases"] = dict(handles.aliases)
+    if c.scenario.name == PART_SCENARIO:
+        placement = c.cell.part.placement
+        out["part"] = {
+            "stl": str(part_stl_path(c.cell.part)),
+            "units": c.cell.part.units,
+            "p_WP": list(placement.p_WP),
+            "rpy_WP_deg": list(placement.rpy_WP_deg),
+            "placement": "auto" if handles.placement is not None else "config",
+        }
+        choice = handles.placement
+        if choice is not None:
+            out["part"]["placement_search"] = {
+                "candidates": choice.candidates,
+                "courses_ok": choice.courses_ok,
+                "joint_margin_rad": choice.margin_rad,
+                "clearance_m": choice.clearance_m,
+                "wall_time_s": choice.wall_time_s,
+            }
+        out["skipped_courses"] = [
+            {"course": p.course, "s_m": p.s_m, "reason": p.reason, "message": p.line()}
+            for p in handles.skipped
+        ]
+    return out
 
 
 def run_simulation(
@@ -245,12 +286,24 @@ def run_simulation(
     """Builds, runs and (with `out_dir`) saves one simulation. Returns its summary and log."""
     # Bad input fails before anything starts: the config, then the output folder.
     validate_config(config)
+    config, choice = resolve_placement(config)
+    if choice is not None and progress:
+        print(choice.describe(), file=sys.stderr)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     if replay and meshcat is None:
         meshcat = _start_meshcat(progress)
     sim = AfpSimulation(config, meshcat=meshcat)
+    sim.handles.placement = choice
+    if resolved is not None and choice is not None:  # the search's pose is an override
+        found = [
+            f"{line} (--placement auto)"
+            for line in describe_config(config).overrides
+            if line.startswith("cell.part.placement.")
+        ]
+        kept = [line for line in resolved.overrides if not line.startswith("cell.part.placement.")]
+        resolved = dataclasses.replace(resolved, config=config, overrides=kept + found)
     resolved = resolved or describe_config(config)
     if out is not None:
         resolved_portable = dataclasses.replace(resolved, config=_portable(config))
@@ -398,7 +451,46 @@ def resolve_from_args(args: argparse.Namespace):
     """The run's configuration from `simulate`'s arguments (afp_drake.runs.resolve)."""
     from afp_drake.runs.resolve import resolve_config
 
-    flags = {}
+    flags, names = {}, {}
+
+    def flag(key, value, name):
+        flags[key], names[key] = value, name
+
+    scenario = args.scenario
+    if getattr(args, "part", None):
+        if scenario not in (None, PART_SCENARIO):
+            raise AfpInputError(
+                f"--part {args.part} with --scenario {scenario}: the paper's scenarios run on "
+                "the bundled blade; a part's run is --part alone (or --scenario part)"
+            )
+        scenario = PART_SCENARIO
+        flag("cell.part.stl", args.part, "--part")
+    if getattr(args, "units", None):
+        flag("cell.part.units", args.units, "--units")
+    if getattr(args, "courses", None):
+        names_ = [c.strip() for c in args.courses.split(",") if c.strip()]
+        flag("scenario.courses", names_, "--courses")
+    if getattr(args, "placement", None):
+        text = args.placement.strip()
+        if text == "auto":
+            flag("cell.part.placement.auto", True, "--placement")
+        else:
+            try:
+                x, y, z, yaw = (float(v) for v in text.split(","))
+            except ValueError:
+                raise AfpInputError(
+                    f"--placement {text!r}: give 'auto' or X,Y,Z,YAW_DEG (the part frame's "
+                    "origin in world, m, and its turn about z, degrees), e.g. 0.35,0,0.15,90"
+                ) from None
+            flag("cell.part.placement.p_WP", [x, y, z], "--placement")
+            flag("cell.part.placement.rpy_WP_deg", [0.0, 0.0, yaw], "--placement")
+            flag("cell.part.placement.auto", False, "--placement")
+    if getattr(args, "force", None) is not None:
+        flag("controller.f_d", args.force, "--force")
+    if getattr(args, "feed", None) is not None:
+        flag("trajectory.feed_rate", args.feed, "--feed")
+    if getattr(args, "skip_unreachable", False):
+        flag("scenario.skip_unreachable", True, "--skip-unreachable")
     if args.duration is not None:
         if not (np.isfinite(args.duration) and args.duration >= 0):
             raise AfpInputError(
@@ -407,7 +499,7 @@ def resolve_from_args(args: argparse.Namespace):
             )
         flags["scenario.duration"] = args.duration
     return resolve_config(
-        args.scenario, args.test, args.controller, args.config or None, flags, args.set or ()
+        scenario, args.test, args.controller, args.config or None, flags, args.set or (), names
     )
 
 
@@ -438,9 +530,13 @@ def register_cli(subparsers) -> None:
     tests = ", ".join(f"{t}: {a:g} N" for t, a in TEST_AMPLITUDE_N.items())
     p.add_argument(
         "--scenario",
-        choices=SCENARIOS,
+        choices=SCENARIO_NAMES,
         default=None,
-        help="the preset's scenario: I (T1–T6) or II (T1); default: the --config file's, else II",
+        help="the preset's scenario: I (T1–T6) or II (T1) on the bundled blade, whose T1–T6 "
+        "are its courses "
+        + ", ".join(f"{k} = {v}" for k, v in SCENARIO_COURSES.items())
+        + "; part: a part's own courses (what --part sets); default: the --config file's, "
+        "else II",
     )
     p.add_argument(
         "--test",
@@ -480,6 +576,42 @@ def register_cli(subparsers) -> None:
     )
     p.add_argument(
         "--out", default="results/simulate", help="output directory (default: %(default)s)"
+    )
+    part = p.add_argument_group(
+        "your own part",
+        "Lay tow on any STL: its courses are planned as `afp-drake paths` plans them "
+        "(scenario.toolpaths), the part placed in the cell, the chosen courses laid one "
+        "after another in their order (approach, lay-down, course, unload, lift-off, "
+        "transfer) under the same controller, with the same metrics, figures and replay.",
+    )
+    part.add_argument("--part", metavar="PART.stl", help="the part (sets cell.part.stl)")
+    part.add_argument(
+        "--units",
+        choices=("auto", "m", "mm"),
+        default=None,
+        help="the STL's units (auto: mm if the largest extent exceeds 20); default auto",
+    )
+    part.add_argument(
+        "--courses",
+        metavar="T03,T07|all",
+        help="the courses to lay, named as `afp-drake paths` names them, or all; default: the "
+        "two middle courses",
+    )
+    part.add_argument(
+        "--placement",
+        metavar="auto|X,Y,Z,YAW_DEG",
+        help="auto (the default for a part): search a pose in front of the robot where the "
+        "courses can be laid (reach with the tool normal to the surface, joint margin, no "
+        "arm-part collision), print it and save it in config.yaml; or the part frame's "
+        "origin in world (m) and its turn about z (deg)",
+    )
+    part.add_argument("--force", type=float, help="desired contact force f_d (N); default 10")
+    part.add_argument("--feed", type=float, help="feed rate (m/s); default 0.01")
+    part.add_argument(
+        "--skip-unreachable",
+        action="store_true",
+        help="lay the courses that can be laid and list the others in the summary, instead "
+        "of stopping with one line per course that cannot",
     )
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

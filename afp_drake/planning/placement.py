@@ -1,0 +1,491 @@
+"""Where a part goes in the cell, and whether a course can be laid there.
+
+    choice = choose_placement(cell, part_mesh, courses_P)      # --placement auto
+    problems = check_courses(cell, paths_W, part_mesh, X_WP)     # one line per bad course
+
+A course can be laid when the roller contact frame C can follow it with the tool along
+the inward normal (either feed yaw), every joint at least `joint_margin` from its limit,
+and the arm's links and the head (not the roller, which touches by design) at least
+`clearance` from the part. Both functions sample the course and solve the inverse
+kinematics by damped least squares on Drake's forward kinematics and Jacobian of C,
+seeded along the course: about 0.2 ms a point, against about 7 ms for a Drake
+`InverseKinematics` program, so that a search over placements stays within seconds. A
+point that the fast solve cannot reach is asked of Drake's `InverseKinematics` (with the
+joint limits as bounds) before it is called unreachable, and the planner
+(`trajectory.plan_afp_trajectory`) solves the whole reference with it afterwards.
+
+The placement search (`choose_placement`): the part frame P keeps its z axis up (the
+tool paths are planned with the tool approaching along −z_P), turned about z by 0°, 90°,
+180° or 270°, with the chosen courses' centre at a few distances in front of the robot
+(+x_W) and their top at a few heights; each candidate is scored by the number of courses
+that can be laid, then by the smallest joint margin and clearance over them (each
+relative to a comfortable value: 0.5 rad, 36 mm); the best few are checked again along
+the courses at a finer spacing, and the best of those is kept.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder, Sphere
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.tree import JacobianWrtVariable
+from scipy.spatial import cKDTree
+
+from afp_drake.cell.plant import CellHandles
+from afp_drake.cell.workpiece import PartPlacement
+from afp_drake.paths.mesh_io import PartMesh
+from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN
+from afp_drake.planning.reference import CoursePath, tool_rotation
+
+#: Smallest distance (m) from the arm's links and the head to the part on a course.
+CLEARANCE_M = 0.010
+#: Comfortable joint margin and clearance, the scale of the placement score (the bundled
+#: blade's placement keeps 0.5 rad and 36 mm).
+GOOD_MARGIN_RAD, GOOD_CLEARANCE_M = 0.5, 0.036
+#: Candidate placements: yaw of P about z_W (deg), distance of the courses' centre in
+#: front of the robot (x_W, m), height of their top (z_W, m).
+YAWS_DEG = (0.0, 90.0, 180.0, 270.0)
+DISTANCES_M = (0.30, 0.375, 0.45)
+HEIGHTS_M = (0.10, 0.18, 0.26)
+#: Courses the coarse pass of the search follows (evenly picked among the chosen ones).
+COARSE_COURSES = 11
+#: The robot's base column the part must stay out of: radius about z_W (m) below a height.
+BASE_RADIUS_M, BASE_HEIGHT_M = 0.10, 0.28
+
+
+@dataclass
+class CourseProblem:
+    """Why a course cannot be laid: where along it (s, m from its start) and the reason."""
+
+    course: str
+    s_m: float
+    length_m: float
+    p_W: np.ndarray
+    reason: str
+
+    def line(self) -> str:
+        where = np.round(self.p_W, 4).tolist()
+        return (
+            f"course {self.course}: at s = {self.s_m:.3f} m of {self.length_m:.3f} m, "
+            f"{where} m: {self.reason}"
+        )
+
+
+@dataclass
+class CourseReach:
+    """A course's check: laid or not, its smallest joint margin and clearance."""
+
+    ok: bool
+    margin_rad: float
+    clearance_m: float
+    problem: CourseProblem | None = None
+    q_start: np.ndarray | None = None
+
+
+@dataclass
+class PlacementChoice:
+    """The placement kept by `choose_placement`, its score and what was searched."""
+
+    placement: PartPlacement
+    courses_ok: int
+    courses: int
+    margin_rad: float
+    clearance_m: float
+    candidates: int
+    wall_time_s: float
+    problems: list[CourseProblem] = field(default_factory=list)
+
+    def describe(self) -> str:
+        p, rpy = self.placement.p_WP, self.placement.rpy_WP_deg
+        return (
+            f"placement auto: p_WP = {np.round(p, 4).tolist()} m, yaw {rpy[2]:g}° "
+            f"({self.courses_ok} of {self.courses} courses can be laid, joint margin "
+            f"≥ {self.margin_rad:.2f} rad, clearance ≥ {self.clearance_m * 1e3:.0f} mm; "
+            f"{self.candidates} candidates in {self.wall_time_s:.1f} s)"
+        )
+
+
+class FastIk:
+    """Damped-least-squares IK of the contact frame C on the plant's kinematics."""
+
+    def __init__(self, cell: CellHandles, margin: float = JOINT_LIMIT_MARGIN):
+        self.plant = cell.plant
+        self.frame_C = cell.contact_frame
+        self.world = self.plant.world_frame()
+        self.context = self.plant.CreateDefaultContext()
+        self.lower = self.plant.GetPositionLowerLimits()
+        self.upper = self.plant.GetPositionUpperLimits()
+        self.margin = margin
+        spheres = _link_spheres(cell)
+        self.sphere_centres = [(body, c.T) for body, c, _ in spheres]
+        self.radii = np.concatenate([r for _, _, r in spheres])
+        self.max_radius = float(self.radii.max())
+
+    def solve(self, X_WC: RigidTransform, seed: np.ndarray, iterations: int = 40):
+        """(q, converged): C at X_WC within 1e-6 m and 1e-5 rad, q within the limits."""
+        lower, upper = self.lower, self.upper
+        q = np.minimum(np.maximum(np.asarray(seed, dtype=float), lower), upper)
+        p_t, R_t = X_WC.translation(), X_WC.rotation().matrix()
+        damped = 1e-4 * np.eye(6)
+        zero = np.zeros(3)
+        for k in range(iterations):
+            self.plant.SetPositions(self.context, q)
+            X = self.plant.CalcRelativeTransform(self.context, self.world, self.frame_C)
+            e_p = p_t - X.translation()
+            e_w = _rotation_vector(R_t @ X.rotation().matrix().T)
+            err_p, err_w = e_p @ e_p, e_w @ e_w
+            if err_p < 1e-12 and err_w < 1e-10:
+                return q, True
+            if k >= 12 and err_p + 0.01 * err_w > 1e-6:
+                return q, False  # still a millimetre off after 12 steps: out of reach
+            J = self.plant.CalcJacobianSpatialVelocity(
+                self.context, JacobianWrtVariable.kV, self.frame_C, zero, self.world, self.world
+            )
+            dq = J.T @ np.linalg.solve(J @ J.T + damped, np.concatenate([e_w, e_p]))
+            step = np.abs(dq).max()
+            if step > 0.3:
+                dq *= 0.3 / step
+            q = np.minimum(np.maximum(q + dq, lower), upper)
+        return q, False
+
+    def joint_margin(self, q: np.ndarray) -> float:
+        return float(np.min(np.minimum(q - self.lower, self.upper - q)))
+
+    def clearance(self, q: np.ndarray, tree: cKDTree, X_PW: RigidTransform) -> float:
+        """Smallest distance (m) from the links' and head's spheres to the part's points."""
+        self.plant.SetPositions(self.context, q)
+        centres = [
+            (X_PW @ self.plant.EvalBodyPoseInWorld(self.context, body)).multiply(c_B)
+            for body, c_B in self.sphere_centres
+        ]
+        # Farther than a comfortable clearance is as good as far: the bound makes the
+        # query cheap for the links away from the part.
+        bound = GOOD_CLEARANCE_M + self.max_radius
+        d, _ = tree.query(np.concatenate(centres, axis=1).T, distance_upper_bound=bound)
+        return float(np.min(np.minimum(d, bound) - self.radii))
+
+
+def _rotation_vector(R: np.ndarray) -> np.ndarray:
+    """The axis × angle of a rotation matrix (the log map), robust near 0."""
+    c = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0), 1.0)
+    angle = np.arccos(c)
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    s = float(np.sqrt(w @ w))
+    if s < 1e-12:
+        if c > 0:
+            return w
+        # a half turn: the axis from the symmetric part
+        axis = np.sqrt(np.maximum((np.diag(R) + 1.0) / 2.0, 0.0))
+        return np.pi * axis
+    return w * (angle / s)
+
+
+def _link_spheres(cell: CellHandles) -> list[tuple[object, np.ndarray, np.ndarray]]:
+    """Per arm / head body, spheres covering its collision geometries (the roller left
+    out: it touches the part by design), in the body frame."""
+    plant = cell.plant
+    inspector = cell.scene_graph.model_inspector()
+    out = []
+    instances = [m for m in (cell.arm, cell.head) if m is not None]
+    for instance in instances:
+        for index in plant.GetBodyIndices(instance):
+            body = plant.get_body(index)
+            centres, radii = [], []
+            for gid in plant.GetCollisionGeometriesForBody(body):
+                if "roller" in inspector.GetName(gid):
+                    continue
+                shape = inspector.GetShape(gid)
+                X_BG = inspector.GetPoseInFrame(gid)
+                c, r = _cover(shape)
+                centres += [X_BG.multiply(p) for p in c]
+                radii += r
+            if centres:
+                out.append((body, np.array(centres), np.array(radii)))
+    return out
+
+
+def _cover(shape) -> tuple[list[np.ndarray], list[float]]:
+    """Sphere centres and radii (geometry frame) enclosing a primitive."""
+    if isinstance(shape, Sphere):
+        return [np.zeros(3)], [shape.radius()]
+    if isinstance(shape, Cylinder):
+        r, h = shape.radius(), shape.length()
+        n = max(2, int(np.ceil(h / r)) + 1)
+        z = np.linspace(-h / 2, h / 2, n)
+        half = h / (n - 1) / 2
+        return [np.array([0, 0, zi]) for zi in z], [float(np.hypot(r, half))] * n
+    if isinstance(shape, Box):
+        size = np.array([shape.width(), shape.depth(), shape.height()])
+        return [np.zeros(3)], [float(np.linalg.norm(size) / 2)]
+    raise TypeError(f"no sphere cover for {type(shape).__name__}")
+
+
+def part_points(part: PartMesh, spacing: float = 0.005) -> np.ndarray:
+    """Points on the part's surface (part frame) no further apart than about `spacing`."""
+    mesh = part.mesh
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    tri = v[f]
+    edge = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    k = np.maximum(1, np.ceil(edge / spacing)).astype(int)
+    points = [v]
+    for n in np.unique(k):
+        sel = tri[k == n]
+        # barycentric grid of n subdivisions
+        ij = [(i, j) for i in range(n + 1) for j in range(n + 1 - i)]
+        w = np.array([(i / n, j / n, 1 - (i + j) / n) for i, j in ij])
+        points.append(np.einsum("kc,fcd->fkd", w, sel).reshape(-1, 3))
+    return np.unique(np.concatenate(points).round(6), axis=0)
+
+
+def check_course(
+    ik: FastIk,
+    path: CoursePath,
+    seed: np.ndarray,
+    tree: cKDTree,
+    X_PW: RigidTransform,
+    step: float = 0.01,
+    clearance: float = CLEARANCE_M,
+    margin: float = JOINT_LIMIT_MARGIN,
+    exact_fallback: bool = True,
+    both_yaws: bool = True,
+) -> CourseReach:
+    """Follows `path` (world) with C every `step` m from its start, with either feed yaw
+    (`both_yaws`) or the one whose start is nearest `seed` (as the planner picks it)."""
+    n = max(2, int(np.ceil(path.length / step)) + 1)
+    s_all = np.linspace(0.0, path.length, n)
+    p_all, n_all, t_all = path.at(s_all)
+    flips = (False, True)
+    if not both_yaws:
+        starts = []
+        for flip in flips:
+            q, ok = ik.solve(
+                RigidTransform(tool_rotation(n_all[0], t_all[0], flip), p_all[0]), seed
+            )
+            if ok:
+                starts.append((np.linalg.norm(q - seed), flip))
+        flips = (min(starts)[1],) if starts else (False,)
+    best: CourseReach | None = None
+    for flip in flips:
+        q, q_first = np.asarray(seed, dtype=float), None
+        low_margin, low_clear = np.inf, np.inf
+        problem = None
+        for s, p, nn, tt in zip(s_all, p_all, n_all, t_all, strict=True):
+            X = RigidTransform(tool_rotation(nn, tt, flip), p)
+            q_new, ok = ik.solve(X, q)
+            if (not ok or ik.joint_margin(q_new) < margin) and exact_fallback:
+                q_new, ok = _exact(ik, X, q)
+            if not ok:
+                problem = CourseProblem(path.name, float(s), path.length, p, "")
+                break
+            q = q_new
+            q_first = q if q_first is None else q_first
+            low_margin = min(low_margin, ik.joint_margin(q))
+            low_clear = min(low_clear, ik.clearance(q, tree, X_PW))
+            if low_margin < margin:
+                problem = CourseProblem(path.name, float(s), path.length, p, "joint limit")
+                break
+            if low_clear < clearance:
+                problem = CourseProblem(path.name, float(s), path.length, p, "collision")
+                break
+        result = CourseReach(problem is None, low_margin, low_clear, problem, q_first)
+        if best is None or _better(result, best):
+            best = result
+    return best
+
+
+def _better(a: CourseReach, b: CourseReach) -> bool:
+    if a.ok != b.ok:
+        return a.ok
+    if not a.ok:  # the one that gets further
+        return a.problem.s_m > b.problem.s_m
+    return _quality(a.margin_rad, a.clearance_m) > _quality(b.margin_rad, b.clearance_m)
+
+
+def _quality(margin: float, clearance: float) -> float:
+    return min(margin / GOOD_MARGIN_RAD, clearance / GOOD_CLEARANCE_M, 1.0)
+
+
+def _exact(ik: FastIk, X: RigidTransform, seed: np.ndarray):
+    """Drake's InverseKinematics with the joint limits (margin included) as bounds."""
+    from afp_drake.planning.kinematics import solve_tool_pose
+
+    return solve_tool_pose(ik.plant, ik.frame_C, X, seed, 1e-6, 1e-4, ik.margin)
+
+
+def describe_problem(ik: FastIk, problem: CourseProblem, path: CoursePath, seed) -> str:
+    """Fills in why a point is out of reach: how far, or the joint limits."""
+    if problem.reason:
+        what = {
+            "joint limit": f"a joint within {ik.margin:g} rad of its limit",
+            "collision": f"the arm within {CLEARANCE_M * 1e3:.0f} mm of the part",
+        }[problem.reason]
+        return f"{problem.reason} ({what})"
+    p, nn, tt = path.at(problem.s_m)
+    dist = min(
+        _out_of_reach(ik, RigidTransform(tool_rotation(nn, tt, f), p), seed) for f in (False, True)
+    )
+    if dist > 1e-4:
+        return f"out of reach ({dist * 1e3:.1f} mm beyond the arm with the tool along the normal)"
+    return "joint limit (reachable only outside the joint limits, margin included)"
+
+
+def _out_of_reach(ik: FastIk, X: RigidTransform, seed) -> float:
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+    from pydrake.solvers import Solve
+
+    plant = ik.plant
+    prog_ik = InverseKinematics(plant, with_joint_limits=False)
+    q = prog_ik.q()
+    prog = prog_ik.get_mutable_prog()
+    lower, upper = ik.lower + ik.margin, ik.upper - ik.margin
+    prog.AddBoundingBoxConstraint(lower, upper, q)
+    prog_ik.AddOrientationConstraint(
+        ik.frame_C, RotationMatrix(), plant.world_frame(), X.rotation(), 1e-3
+    )
+    prog_ik.AddPositionCost(
+        ik.frame_C, np.zeros(3), plant.world_frame(), X.translation(), np.eye(3)
+    )
+    prog.SetInitialGuess(q, np.clip(seed, lower, upper))
+    result = Solve(prog)
+    plant.SetPositions(ik.context, result.GetSolution(q))
+    p = plant.CalcRelativeTransform(ik.context, plant.world_frame(), ik.frame_C).translation()
+    return float(np.linalg.norm(p - X.translation()))
+
+
+def check_courses(
+    cell: CellHandles,
+    paths: list[CoursePath],
+    part: PartMesh,
+    X_WP: RigidTransform,
+    q_seed: np.ndarray = Q_SEED_TOOL_DOWN,
+    margin: float = JOINT_LIMIT_MARGIN,
+    step: float = 0.01,
+) -> list[CourseProblem]:
+    """Each course in world that cannot be laid, with where along it and why (the
+    reason filled in: how far out of reach, joint limit, collision)."""
+    ik = FastIk(cell, margin)
+    tree = cKDTree(part_points(part))
+    X_PW = X_WP.inverse()
+    problems = []
+    seed = np.asarray(q_seed, dtype=float)
+    for path in paths:
+        reach = check_course(ik, path, seed, tree, X_PW, step=step, margin=margin)
+        if reach.ok:
+            seed = reach.q_start
+            continue
+        problem = reach.problem
+        problem.reason = describe_problem(ik, problem, path, seed)
+        problems.append(problem)
+    return problems
+
+
+def candidate_placements(part: PartMesh, courses_P: list[CoursePath]) -> list[PartPlacement]:
+    """The poses searched: z_P up, four yaws, the courses' centre at DISTANCES_M in front
+    of the robot and their top at HEIGHTS_M; poses that put the part into the robot's
+    base column are left out."""
+    pts = np.concatenate([c.points_W for c in courses_P])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre_P = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+    vertices = np.asarray(part.mesh.vertices)
+    out = []
+    for yaw in YAWS_DEG:
+        R = RollPitchYaw(0.0, 0.0, np.radians(yaw)).ToRotationMatrix().matrix()
+        for x in DISTANCES_M:
+            for z in HEIGHTS_M:
+                p_WP = np.array([x, 0.0, z]) - R @ centre_P
+                v_W = vertices @ R.T + p_WP
+                if v_W[:, 2].min() < 0.0:
+                    continue  # below the robot's mounting surface
+                r = np.hypot(v_W[:, 0], v_W[:, 1])
+                if np.any((r < BASE_RADIUS_M) & (v_W[:, 2] < BASE_HEIGHT_M)):
+                    continue
+                out.append(PartPlacement(p_WP=p_WP.round(6).tolist(), rpy_WP_deg=[0, 0, yaw]))
+    return out
+
+
+def _in_world(paths_P: list[CoursePath], X_WP: RigidTransform) -> list[CoursePath]:
+    R, p = X_WP.rotation().matrix(), X_WP.translation()
+    return [CoursePath(c.points_W @ R.T + p, c.normals_W @ R.T, c.name) for c in paths_P]
+
+
+def _score(ik, paths_W, tree, X_PW, step, margin, both_yaws) -> tuple[int, float, float, list]:
+    seed = Q_SEED_TOOL_DOWN
+    n_ok, low_margin, low_clear, reaches = 0, np.inf, np.inf, []
+    for path in paths_W:
+        reach = check_course(
+            ik,
+            path,
+            seed,
+            tree,
+            X_PW,
+            step=step,
+            margin=margin,
+            exact_fallback=False,
+            both_yaws=both_yaws,
+        )
+        reaches.append(reach)
+        if reach.ok:
+            n_ok += 1
+            low_margin = min(low_margin, reach.margin_rad)
+            low_clear = min(low_clear, reach.clearance_m)
+            seed = reach.q_start
+    return n_ok, low_margin, low_clear, reaches
+
+
+def choose_placement(
+    cell: CellHandles,
+    part: PartMesh,
+    courses_P: list[CoursePath],
+    margin: float = JOINT_LIMIT_MARGIN,
+    finalists: int = 3,
+) -> PlacementChoice:
+    """The best candidate placement for laying `courses_P` (part frame); see the module."""
+    t0 = time.perf_counter()
+    ik = FastIk(cell, margin)
+    tree = cKDTree(part_points(part))
+    candidates = candidate_placements(part, courses_P)
+    if not candidates:
+        from afp_drake.errors import AfpInputError
+
+        raise AfpInputError(
+            f"{part.path}: no candidate placement keeps the part above the robot's mounting "
+            "surface and out of its base; place it with --placement X,Y,Z,YAW_DEG"
+        )
+    # Coarse: every course up to COARSE_COURSES of them, evenly picked, at its start,
+    # middle and end, the yaw the planner would pick.
+    pick = np.unique(np.linspace(0, len(courses_P) - 1, min(COARSE_COURSES, len(courses_P))))
+    few = [courses_P[int(i)] for i in pick]
+    coarse = []
+    for placement in candidates:
+        X_WP = placement.X_WP()
+        step = max(c.length for c in few) / 2
+        n_ok, m, c, _ = _score(
+            ik, _in_world(few, X_WP), tree, X_WP.inverse(), step, margin, both_yaws=False
+        )
+        coarse.append((n_ok, _quality(m, c) if n_ok else 0.0, placement))
+    coarse.sort(key=lambda r: (r[0], r[1]), reverse=True)
+    best = None
+    for _, _, placement in coarse[:finalists]:
+        X_WP = placement.X_WP()
+        n_ok, m, c, reaches = _score(
+            ik, _in_world(courses_P, X_WP), tree, X_WP.inverse(), 0.02, margin, both_yaws=True
+        )
+        key = (n_ok, _quality(m, c) if n_ok else 0.0)
+        if best is None or key > best[0]:
+            best = (key, placement, m, c, reaches)
+    (n_ok, _), placement, m, c, reaches = best
+    problems = [r.problem for r in reaches if not r.ok]
+    return PlacementChoice(
+        placement=placement,
+        courses_ok=n_ok,
+        courses=len(courses_P),
+        margin_rad=float(m),
+        clearance_m=float(c),
+        candidates=len(candidates),
+        wall_time_s=time.perf_counter() - t0,
+        problems=problems,
+    )
