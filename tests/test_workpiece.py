@@ -20,6 +20,12 @@ def part_courses():
     return {c.name: c for c in plan_courses(BLADE_STL).courses}
 
 
+def test_the_bundled_blade_has_the_courses_the_config_check_names(part_courses):
+    from afp_drake.runs.config import BLADE_COURSES
+
+    assert sorted(part_courses) == [f"T{i:02d}" for i in range(1, BLADE_COURSES + 1)]
+
+
 def test_scenario_courses_are_six_distinct_courses_of_the_plan(part_courses):
     assert list(SCENARIO_COURSES) == ["T1", "T2", "T3", "T4", "T5", "T6"]
     names = list(SCENARIO_COURSES.values())

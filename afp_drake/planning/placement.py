@@ -124,8 +124,15 @@ class FastIk:
         self.radii = np.concatenate([r for _, _, r in spheres])
         self.max_radius = float(self.radii.max())
 
-    def solve(self, X_WC: RigidTransform, seed: np.ndarray, iterations: int = 40):
-        """(q, converged): C at X_WC within 1e-6 m and 1e-5 rad, q within the limits."""
+    def solve(
+        self,
+        X_WC: RigidTransform,
+        seed: np.ndarray,
+        iterations: int = 40,
+        position_tolerance: float = 1e-6,
+        angle_tolerance: float = 1e-5,
+    ):
+        """(q, converged): C at X_WC within the tolerances (m, rad), q within the limits."""
         lower, upper = self.lower, self.upper
         q = np.minimum(np.maximum(np.asarray(seed, dtype=float), lower), upper)
         p_t, R_t = X_WC.translation(), X_WC.rotation().matrix()
@@ -137,7 +144,7 @@ class FastIk:
             e_p = p_t - X.translation()
             e_w = _rotation_vector(R_t @ X.rotation().matrix().T)
             err_p, err_w = e_p @ e_p, e_w @ e_w
-            if err_p < 1e-12 and err_w < 1e-10:
+            if err_p < position_tolerance**2 and err_w < angle_tolerance**2:
                 return q, True
             if k >= 12 and err_p + 0.01 * err_w > 1e-6:
                 return q, False  # still a millimetre off after 12 steps: out of reach

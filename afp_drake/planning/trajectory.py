@@ -257,6 +257,8 @@ class _Ik:
         self.angle_tolerance = angle_tolerance
         self.context = self.plant.CreateDefaultContext()
         self.solves = 0
+        self.cell = cell
+        self._fast = None
 
     def solve(self, X_WC: RigidTransform, seed: np.ndarray) -> tuple[np.ndarray, bool]:
         ik = InverseKinematics(self.plant, self.context, with_joint_limits=False)
@@ -280,7 +282,23 @@ class _Ik:
         prog.SetInitialGuess(q, seed)
         result = Solve(prog)
         self.solves += 1
-        return result.GetSolution(q), bool(result.is_success())
+        if result.is_success():
+            return result.GetSolution(q), True
+        # Near a singular configuration (J1 and J6 parallel with the forearm roll J4 at
+        # zero, as over a concave mould in front of the robot) the solver can stop short
+        # from a seed a knot away; a damped-least-squares solve from the same seed, to
+        # the same tolerances and within the margin, decides before a point is called
+        # unreachable.
+        q_dls, ok = self._dls().solve(X_WC, seed, 60, self.position_tolerance, self.angle_tolerance)
+        ok = ok and bool(np.all(q_dls >= self.lower - 1e-9) and np.all(q_dls <= self.upper + 1e-9))
+        return (q_dls, True) if ok else (result.GetSolution(q), False)
+
+    def _dls(self):
+        if self._fast is None:
+            from afp_drake.planning.placement import FastIk
+
+            self._fast = FastIk(self.cell, 0.0)
+        return self._fast
 
     def distance_out_of_reach(self, X_WC: RigidTransform, seed: np.ndarray) -> float:
         """How far (m) the closest pose with the same tool orientation is from X_WC."""

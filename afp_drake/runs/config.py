@@ -24,6 +24,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from afp_drake.cell.ft_sensor import FtSensorConfig
 from afp_drake.cell.plant import (
+    PROJECT_ROOT,
     CellConfig,
     PartConfig,
     missing_part_message,
@@ -90,6 +91,8 @@ PAPER_INITIAL_ERROR = {"I": 0.004357, "II": 0.167486}
 POSITION_INPUT_SCALE = tuple(float(x) for x in JOINT_INPUT_SCALE[:8]) + (3000.0,)
 #: The bundled blade, relative to the project root (so config.yaml is portable).
 BLADE_STL_REL = "data/blade_section.stl"
+#: Courses of the bundled blade's default plan (T01-T41; tests/test_workpiece.py).
+BLADE_COURSES = 41
 #: Contact mesh of the bundled blade (see mesh_io.decimated and benchmarks/contact_step.py).
 BLADE_COLLISION_FACES = 8000
 
@@ -369,9 +372,9 @@ def preset(
 COURSE_NAME = re.compile(r"^T\d+$")
 
 
-def validate_course_names(s: ScenarioConfig) -> None:
-    """The form of scenario.courses (whether the part has them is checked when its courses
-    are planned, afp_drake.runs.scenario)."""
+def validate_course_names(s: ScenarioConfig, bundled_blade: bool = True) -> None:
+    """The form of scenario.courses; on the bundled blade, that it has them (on another
+    part that is checked when its courses are planned, afp_drake.runs.scenario)."""
     if s.name != PART_SCENARIO and not s.courses:
         raise AfpInputError(
             "scenario.courses is empty; give at least one course (T1-T6, or a course name "
@@ -394,6 +397,18 @@ def validate_course_names(s: ScenarioConfig) -> None:
                 f"scenario.courses: {name!r} is not a course name; courses are named T01, "
                 "T02, … as `afp-drake paths` writes them (T1-T6 are the bundled blade's "
                 "scenario aliases), or 'all'"
+            )
+        blade_name = f"T{int(name[1:]):02d}" == name and 1 <= int(name[1:]) <= BLADE_COURSES
+        if (
+            s.name != PART_SCENARIO
+            and bundled_blade
+            and not (name in SCENARIO_COURSES or blade_name)
+        ):
+            aliases = ", ".join(f"{k} = {v}" for k, v in SCENARIO_COURSES.items())
+            raise AfpInputError(
+                f"scenario.courses: {name!r} is not a course of the bundled blade; its "
+                f"courses are T01-T{BLADE_COURSES} ({aliases} are the paper's labels of six "
+                "of them)"
             )
     if len(set(s.courses)) != len(s.courses):
         raise AfpInputError(f"scenario.courses = {s.courses} names a course twice")
@@ -425,7 +440,9 @@ def validate_config(config: SimulationConfig) -> None:
         raise AfpInputError(
             f"scenario.test = {s.test!r}: {which} one test (1); tests 2 and 3 are Scenario II's"
         )
-    validate_course_names(s)
+    validate_course_names(
+        s, Path(config.cell.part.stl) in (Path(BLADE_STL_REL), PROJECT_ROOT / BLADE_STL_REL)
+    )
     t = s.toolpaths
     if s.name == PART_SCENARIO:
         try:
