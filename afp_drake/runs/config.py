@@ -535,7 +535,10 @@ def validate_config(config: SimulationConfig) -> None:
     config.ft_sensor.validate()
     config.trajectory.validate()
     if not config.cell.part.stl:
-        raise AfpInputError("cell.part.stl is empty; give the part's STL file")
+        raise AfpInputError(
+            "cell.part.stl is empty; give the part's STL file (afp-drake simulate --part "
+            "PART.stl, or --set cell.part.stl=PART.stl)"
+        )
     if not part_stl_path(config.cell.part).exists():
         raise AfpInputError(missing_part_message(config.cell.part))
     if not (np.isfinite(config.log_period) and config.log_period > 0):

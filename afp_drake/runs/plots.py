@@ -79,10 +79,7 @@ def run_figures(log: dict, handles, out_dir: str | Path) -> Path:
         p=log["p_contact_W"],
         f_d=handles.config.controller.f_d,
         n=handles.cell.plant.num_positions(),
-        label=(
-            f"Scenario {handles.config.scenario.name}, test {handles.config.scenario.test}, "
-            f"{handles.config.controller.type}"
-        ),
+        label=_run_label(handles),
         touching=touching,
         contact_spans=contact_intervals(log["t"], touching),
     )
@@ -372,3 +369,12 @@ def comparison_figures(rows: list[dict], out_dir: str | Path) -> list[Path]:
         _save(fig, path)
         written.append(path)
     return written
+
+
+def _run_label(handles) -> str:
+    """The figures' title: the scenario and test, or the part and its courses."""
+    c = handles.config
+    if c.scenario.name == "part":
+        names = ", ".join(dict.fromkeys(p.name for p in handles.paths))
+        return f"{Path(c.cell.part.stl).name}, courses {names}, {c.controller.type}"
+    return f"Scenario {c.scenario.name}, test {c.scenario.test}, {c.controller.type}"

@@ -145,9 +145,11 @@ def register_cli(subparsers) -> None:
         description="The configuration a run would use: the preset, then --config, then "
         "--set; each field with its meaning, unit and the preset's default.",
     )
-    from afp_drake.runs.config import CONTROLLERS, SCENARIOS
+    from afp_drake.runs.config import CONTROLLERS, SCENARIO_NAMES
 
-    show.add_argument("--scenario", choices=SCENARIOS, default=None, help="default: II")
+    show.add_argument(
+        "--scenario", choices=SCENARIO_NAMES, default=None, help="default: II (part: your own)"
+    )
     show.add_argument(
         "--test", type=int, choices=(1, 2, 3), default=None, help="Scenario II: 0/1/5 N (default 3)"
     )

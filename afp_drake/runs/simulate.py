@@ -428,6 +428,12 @@ def format_summary(summary: dict) -> str:
     lines = [f"{label}: {summary.get('sim_time_s', 0):.4g} s simulated"]
     for line in summary.get("overrides", []):
         lines.append(f"  override: {line}")
+    aliases = summary.get("course_aliases", {})
+    if summary.get("courses"):
+        named = [f"{c} ({aliases[c]})" if c in aliases else c for c in summary["courses"]]
+        lines.append(f"  courses laid: {', '.join(named)}")
+    for skipped in summary.get("skipped_courses", []):
+        lines.append(f"  skipped: {skipped['message']}")
     no_contact = summary.get("contact_phase_s", 1.0) == 0.0
     for key, label, scale, unit in SUMMARY_LINES:
         v = summary.get(key)

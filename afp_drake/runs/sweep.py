@@ -335,7 +335,7 @@ def _run_cli(args: argparse.Namespace) -> int:
 
 
 def register_cli(subparsers) -> None:
-    from afp_drake.runs.config import CONTROLLERS, SCENARIOS
+    from afp_drake.runs.config import CONTROLLERS, SCENARIO_NAMES
 
     p = subparsers.add_parser(
         "sweep",
@@ -343,7 +343,12 @@ def register_cli(subparsers) -> None:
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument("--config", default="", help="the base configuration (YAML)")
-    p.add_argument("--scenario", choices=SCENARIOS, default=None, help="the base's preset")
+    p.add_argument(
+        "--scenario",
+        choices=SCENARIO_NAMES,
+        default=None,
+        help="the base's preset (part: a part's run, its STL in --config or --set cell.part.stl=…)",
+    )
     p.add_argument("--test", type=int, choices=(1, 2, 3), default=None, help="Scenario II test")
     p.add_argument("--controller", choices=CONTROLLERS, default=None)
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override the base")
