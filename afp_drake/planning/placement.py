@@ -20,7 +20,10 @@ tool paths are planned with the tool approaching along −z_P), turned about z b
 (+x_W) and their top at a few heights; each candidate is scored by the number of courses
 that can be laid, then by the smallest joint margin and clearance over them (each
 relative to a comfortable value: 0.5 rad, 36 mm); the best few are checked again along
-the courses at a finer spacing, and the best of those is kept.
+the courses at a finer spacing and at the lift-off points 50 mm above their ends, and
+the best of those is kept; ties (margin and clearance within a tenth of the comfortable
+values) go to the pose where the arm is furthest from a singularity: the largest
+smallest singular value of C's translational Jacobian along the courses.
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ from afp_drake.paths.mesh_io import PartMesh
 from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN
 from afp_drake.planning.reference import CoursePath, tool_rotation
 
+#: Height above a course's ends (m) that is checked too: the planner's transfer clearance
+#: (trajectory.transfer_clearance), where the tool comes down and lifts off.
+LIFT_M = 0.05
 #: Smallest distance (m) from the arm's links and the head to the part on a course.
 CLEARANCE_M = 0.010
 #: Comfortable joint margin and clearance, the scale of the placement score (the bundled
@@ -65,11 +71,13 @@ class CourseProblem:
     length_m: float
     p_W: np.ndarray
     reason: str
+    lifted: bool = False  # the point above the course where the tool lifts off
 
     def line(self) -> str:
         where = np.round(self.p_W, 4).tolist()
+        above = f", {LIFT_M * 1e3:.0f} mm above it (lift-off and transfer)" if self.lifted else ""
         return (
-            f"course {self.course}: at s = {self.s_m:.3f} m of {self.length_m:.3f} m, "
+            f"course {self.course}: at s = {self.s_m:.3f} m of {self.length_m:.3f} m{above}, "
             f"{where} m: {self.reason}"
         )
 
@@ -83,6 +91,7 @@ class CourseReach:
     clearance_m: float
     problem: CourseProblem | None = None
     q_start: np.ndarray | None = None
+    dexterity_m: float = 0.0  # smallest σ_min of C's translational Jacobian on the course
 
 
 @dataclass
@@ -94,6 +103,7 @@ class PlacementChoice:
     courses: int
     margin_rad: float
     clearance_m: float
+    dexterity_m: float
     candidates: int
     wall_time_s: float
     problems: list[CourseProblem] = field(default_factory=list)
@@ -103,7 +113,8 @@ class PlacementChoice:
         return (
             f"placement auto: p_WP = {np.round(p, 4).tolist()} m, yaw {rpy[2]:g}° "
             f"({self.courses_ok} of {self.courses} courses can be laid, joint margin "
-            f"≥ {self.margin_rad:.2f} rad, clearance ≥ {self.clearance_m * 1e3:.0f} mm; "
+            f"≥ {self.margin_rad:.2f} rad, clearance ≥ {self.clearance_m * 1e3:.0f} mm, "
+            f"dexterity ≥ {self.dexterity_m:.3f} m/rad; "
             f"{self.candidates} candidates in {self.wall_time_s:.1f} s)"
         )
 
@@ -157,6 +168,15 @@ class FastIk:
                 dq *= 0.3 / step
             q = np.minimum(np.maximum(q + dq, lower), upper)
         return q, False
+
+    def dexterity(self, q: np.ndarray) -> float:
+        """Smallest singular value of C's translational Jacobian at q (m/rad): how well
+        the arm can move, and press, along its worst direction (0 at a singularity)."""
+        self.plant.SetPositions(self.context, q)
+        J = self.plant.CalcJacobianSpatialVelocity(
+            self.context, JacobianWrtVariable.kV, self.frame_C, np.zeros(3), self.world, self.world
+        )
+        return float(np.linalg.svd(J[3:], compute_uv=False)[-1])
 
     def joint_margin(self, q: np.ndarray) -> float:
         return float(np.min(np.minimum(q - self.lower, self.upper - q)))
@@ -258,12 +278,25 @@ def check_course(
     margin: float = JOINT_LIMIT_MARGIN,
     exact_fallback: bool = True,
     both_yaws: bool = True,
+    lift: float = LIFT_M,
 ) -> CourseReach:
-    """Follows `path` (world) with C every `step` m from its start, with either feed yaw
-    (`both_yaws`) or the one whose start is nearest `seed` (as the planner picks it)."""
+    """Follows `path` (world) with C every `step` m from its start, and `lift` above its
+    start and its end along the normal (where the tool comes down and lifts off for the
+    transfer), with either feed yaw (`both_yaws`) or the one whose start is nearest `seed`
+    (as the planner picks it)."""
     n = max(2, int(np.ceil(path.length / step)) + 1)
     s_all = np.linspace(0.0, path.length, n)
     p_all, n_all, t_all = path.at(s_all)
+    if lift > 0:  # the lift-off points: above the start first, above the end last
+        s_all = np.concatenate([[0.0], s_all, [path.length]])
+        p_all = np.concatenate(
+            [[p_all[0] + lift * n_all[0]], p_all, [p_all[-1] + lift * n_all[-1]]]
+        )
+        n_all = np.concatenate([n_all[:1], n_all, n_all[-1:]])
+        t_all = np.concatenate([t_all[:1], t_all, t_all[-1:]])
+    lifted = np.zeros(len(s_all), dtype=bool)
+    if lift > 0:
+        lifted[[0, -1]] = True
     flips = (False, True)
     if not both_yaws:
         starts = []
@@ -277,27 +310,30 @@ def check_course(
     best: CourseReach | None = None
     for flip in flips:
         q, q_first = np.asarray(seed, dtype=float), None
-        low_margin, low_clear = np.inf, np.inf
+        low_margin, low_clear, low_dex = np.inf, np.inf, np.inf
         problem = None
-        for s, p, nn, tt in zip(s_all, p_all, n_all, t_all, strict=True):
+        for s, p, nn, tt, up in zip(s_all, p_all, n_all, t_all, lifted, strict=True):
             X = RigidTransform(tool_rotation(nn, tt, flip), p)
             q_new, ok = ik.solve(X, q)
             if (not ok or ik.joint_margin(q_new) < margin) and exact_fallback:
                 q_new, ok = _exact(ik, X, q)
+            where = (float(s), path.length, p, bool(up))
             if not ok:
-                problem = CourseProblem(path.name, float(s), path.length, p, "")
+                problem = CourseProblem(path.name, *where[:3], "", lifted=where[3])
                 break
             q = q_new
             q_first = q if q_first is None else q_first
             low_margin = min(low_margin, ik.joint_margin(q))
-            low_clear = min(low_clear, ik.clearance(q, tree, X_PW))
+            if not up:
+                low_clear = min(low_clear, ik.clearance(q, tree, X_PW))
+                low_dex = min(low_dex, ik.dexterity(q))
             if low_margin < margin:
-                problem = CourseProblem(path.name, float(s), path.length, p, "joint limit")
+                problem = CourseProblem(path.name, *where[:3], "joint limit", lifted=where[3])
                 break
             if low_clear < clearance:
-                problem = CourseProblem(path.name, float(s), path.length, p, "collision")
+                problem = CourseProblem(path.name, *where[:3], "collision", lifted=where[3])
                 break
-        result = CourseReach(problem is None, low_margin, low_clear, problem, q_first)
+        result = CourseReach(problem is None, low_margin, low_clear, problem, q_first, low_dex)
         if best is None or _better(result, best):
             best = result
     return best
@@ -313,6 +349,14 @@ def _better(a: CourseReach, b: CourseReach) -> bool:
 
 def _quality(margin: float, clearance: float) -> float:
     return min(margin / GOOD_MARGIN_RAD, clearance / GOOD_CLEARANCE_M, 1.0)
+
+
+def _key(n_ok: int, margin: float, clearance: float, dexterity: float) -> tuple:
+    """A candidate's rank: courses laid, then joint margin and clearance (in steps of a
+    tenth of the comfortable values: closer is a tie), then dexterity."""
+    if n_ok == 0:
+        return (0, 0.0, 0.0)
+    return (n_ok, round(_quality(margin, clearance), 1), dexterity)
 
 
 def _exact(ik: FastIk, X: RigidTransform, seed: np.ndarray):
@@ -419,9 +463,10 @@ def _in_world(paths_P: list[CoursePath], X_WP: RigidTransform) -> list[CoursePat
     return [CoursePath(c.points_W @ R.T + p, c.normals_W @ R.T, c.name) for c in paths_P]
 
 
-def _score(ik, paths_W, tree, X_PW, step, margin, both_yaws) -> tuple[int, float, float, list]:
+def _score(ik, paths_W, tree, X_PW, step, margin, both_yaws, lift=LIFT_M):
+    """(courses laid, smallest margin, clearance and dexterity over them, each reach)."""
     seed = Q_SEED_TOOL_DOWN
-    n_ok, low_margin, low_clear, reaches = 0, np.inf, np.inf, []
+    n_ok, low_margin, low_clear, low_dex, reaches = 0, np.inf, np.inf, np.inf, []
     for path in paths_W:
         reach = check_course(
             ik,
@@ -433,14 +478,16 @@ def _score(ik, paths_W, tree, X_PW, step, margin, both_yaws) -> tuple[int, float
             margin=margin,
             exact_fallback=False,
             both_yaws=both_yaws,
+            lift=lift,
         )
         reaches.append(reach)
         if reach.ok:
             n_ok += 1
             low_margin = min(low_margin, reach.margin_rad)
             low_clear = min(low_clear, reach.clearance_m)
+            low_dex = min(low_dex, reach.dexterity_m)
             seed = reach.q_start
-    return n_ok, low_margin, low_clear, reaches
+    return n_ok, low_margin, low_clear, low_dex, reaches
 
 
 def choose_placement(
@@ -463,28 +510,29 @@ def choose_placement(
             "surface and out of its base; place it with --placement X,Y,Z,YAW_DEG"
         )
     # Coarse: every course up to COARSE_COURSES of them, evenly picked, at its start,
-    # middle and end, the yaw the planner would pick.
+    # middle and end, the yaw the planner would pick (the lift-off points left to the finalists).
     pick = np.unique(np.linspace(0, len(courses_P) - 1, min(COARSE_COURSES, len(courses_P))))
     few = [courses_P[int(i)] for i in pick]
     coarse = []
     for placement in candidates:
         X_WP = placement.X_WP()
         step = max(c.length for c in few) / 2
-        n_ok, m, c, _ = _score(
-            ik, _in_world(few, X_WP), tree, X_WP.inverse(), step, margin, both_yaws=False
+        n_ok, m, c, d, _ = _score(
+            ik, _in_world(few, X_WP), tree, X_WP.inverse(), step, margin, False, lift=0.0
         )
-        coarse.append((n_ok, _quality(m, c) if n_ok else 0.0, placement))
-    coarse.sort(key=lambda r: (r[0], r[1]), reverse=True)
+        coarse.append((_key(n_ok, m, c, d), placement))
+    coarse.sort(key=lambda r: r[0], reverse=True)
     best = None
-    for _, _, placement in coarse[:finalists]:
+    for _, placement in coarse[:finalists]:
         X_WP = placement.X_WP()
-        n_ok, m, c, reaches = _score(
-            ik, _in_world(courses_P, X_WP), tree, X_WP.inverse(), 0.02, margin, both_yaws=True
+        n_ok, m, c, d, reaches = _score(
+            ik, _in_world(courses_P, X_WP), tree, X_WP.inverse(), 0.02, margin, both_yaws=False
         )
-        key = (n_ok, _quality(m, c) if n_ok else 0.0)
+        key = _key(n_ok, m, c, d)
         if best is None or key > best[0]:
-            best = (key, placement, m, c, reaches)
-    (n_ok, _), placement, m, c, reaches = best
+            best = (key, placement, m, c, d, reaches)
+    key, placement, m, c, d, reaches = best
+    n_ok = key[0]
     problems = [r.problem for r in reaches if not r.ok]
     return PlacementChoice(
         placement=placement,
@@ -492,6 +540,7 @@ def choose_placement(
         courses=len(courses_P),
         margin_rad=float(m),
         clearance_m=float(c),
+        dexterity_m=float(d),
         candidates=len(candidates),
         wall_time_s=time.perf_counter() - t0,
         problems=problems,
