@@ -111,6 +111,20 @@ def test_fast_ik_agrees_with_forward_kinematics():
     assert abs(angle) < 1e-5
 
 
+def test_the_search_tool_rotations_are_the_planners():
+    from afp_drake.planning.placement import _tool_rotations
+    from afp_drake.planning.reference import tool_rotation
+
+    rng = np.random.default_rng(0)
+    n = rng.normal(size=(6, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t = rng.normal(size=(6, 3))
+    for flip in (False, True):
+        R = _tool_rotations(n, t, flip)
+        for i in range(6):
+            np.testing.assert_allclose(R[i], tool_rotation(n[i], t[i], flip).matrix(), atol=1e-12)
+
+
 def test_a_course_out_of_reach_is_named_with_where_and_why(parts):
     config = part_config(parts["sheet"], **{"cell.part.placement.auto": False})
     config.cell.part.placement.p_WP = [0.95, 0.0, 0.1]  # beyond the arm

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Box, Cylinder, Sphere
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial import cKDTree
 
@@ -144,9 +144,27 @@ class FastIk:
         angle_tolerance: float = 1e-5,
     ):
         """(q, converged): C at X_WC within the tolerances (m, rad), q within the limits."""
+        return self.solve_pose(
+            X_WC.translation(),
+            X_WC.rotation().matrix(),
+            seed,
+            iterations,
+            position_tolerance,
+            angle_tolerance,
+        )
+
+    def solve_pose(
+        self,
+        p_t: np.ndarray,
+        R_t: np.ndarray,
+        seed: np.ndarray,
+        iterations: int = 40,
+        position_tolerance: float = 1e-6,
+        angle_tolerance: float = 1e-5,
+    ):
+        """`solve` for C's position p_t and rotation matrix R_t in world."""
         lower, upper = self.lower, self.upper
         q = np.minimum(np.maximum(np.asarray(seed, dtype=float), lower), upper)
-        p_t, R_t = X_WC.translation(), X_WC.rotation().matrix()
         damped = 1e-4 * np.eye(6)
         zero = np.zeros(3)
         for k in range(iterations):
@@ -264,7 +282,15 @@ def part_points(part: PartMesh, spacing: float = 0.005) -> np.ndarray:
         ij = [(i, j) for i in range(n + 1) for j in range(n + 1 - i)]
         w = np.array([(i / n, j / n, 1 - (i + j) / n) for i, j in ij])
         points.append(np.einsum("kc,fcd->fkd", w, sel).reshape(-1, 3))
-    return np.unique(np.concatenate(points).round(6), axis=0)
+    points = np.concatenate(points)
+    # Shared corners repeat (six times on a fine mesh): keep one point per millimetre cell,
+    # found by a 1-D key (np.unique over rows sorts lexicographically, ~10× slower).
+    cells = np.round(points / 1e-3).astype(np.int64)
+    cells -= cells.min(axis=0)
+    span = cells.max(axis=0) + 1
+    key = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    _, first = np.unique(key, return_index=True)
+    return points[np.sort(first)]
 
 
 def check_course(
@@ -298,12 +324,11 @@ def check_course(
     if lift > 0:
         lifted[[0, -1]] = True
     flips = (False, True)
+    R_all = {flip: _tool_rotations(n_all, t_all, flip) for flip in flips}
     if not both_yaws:
         starts = []
         for flip in flips:
-            q, ok = ik.solve(
-                RigidTransform(tool_rotation(n_all[0], t_all[0], flip), p_all[0]), seed
-            )
+            q, ok = ik.solve_pose(p_all[0], R_all[flip][0], seed)
             if ok:
                 starts.append((np.linalg.norm(q - seed), flip))
         flips = (min(starts)[1],) if starts else (False,)
@@ -312,11 +337,10 @@ def check_course(
         q, q_first = np.asarray(seed, dtype=float), None
         low_margin, low_clear, low_dex = np.inf, np.inf, np.inf
         problem = None
-        for s, p, nn, tt, up in zip(s_all, p_all, n_all, t_all, lifted, strict=True):
-            X = RigidTransform(tool_rotation(nn, tt, flip), p)
-            q_new, ok = ik.solve(X, q)
+        for s, p, R, up in zip(s_all, p_all, R_all[flip], lifted, strict=True):
+            q_new, ok = ik.solve_pose(p, R, q)
             if (not ok or ik.joint_margin(q_new) < margin) and exact_fallback:
-                q_new, ok = _exact(ik, X, q)
+                q_new, ok = _exact(ik, RigidTransform(RotationMatrix(R), p), q)
             where = (float(s), path.length, p, bool(up))
             if not ok:
                 problem = CourseProblem(path.name, *where[:3], "", lifted=where[3])
@@ -337,6 +361,16 @@ def check_course(
         if best is None or _better(result, best):
             best = result
     return best
+
+
+def _tool_rotations(n: np.ndarray, t: np.ndarray, flip: bool) -> np.ndarray:
+    """R_WC at each point, as reference.tool_rotation: z = −n, x the feed (−t if flip)."""
+    z = -n / np.linalg.norm(n, axis=1, keepdims=True)
+    feed = -t if flip else t
+    x = feed - np.sum(feed * z, axis=1, keepdims=True) * z
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=2)  # columns x, y, z
 
 
 def _better(a: CourseReach, b: CourseReach) -> bool:

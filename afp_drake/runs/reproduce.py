@@ -177,6 +177,8 @@ def write_tables(rows: list[dict], out: Path) -> None:
         lines.append("| " + " | ".join([name, *cells]) + " |")
         csv_rows.append({"run": name, **{k: r.get(k) for k, _, _ in COLUMNS}})
         for course in r.get("per_course", []) if r["scenario"] == "I" else []:
+            if course.get("alias"):  # the paper's label, then the course's name
+                course = {**course, "course": f"{course['alias']} ({course['course']})"}
             if not course.get("contact"):
                 lines.append(
                     f"| &nbsp;&nbsp;{course['course']} | no contact |" + " |" * (len(COLUMNS) - 1)
