@@ -198,3 +198,34 @@ def test_press_part_places_it_as_simulate_does_and_reaches_the_force(parts):
     )
     X_WP = part.placement.X_WP()
     np.testing.assert_allclose(X_WP.inverse() @ p_WQ, [0.0, 0.0, 0.0], atol=2e-3)
+
+
+@pytest.mark.parametrize(
+    "extra, says",
+    [
+        (["--placement", "0.3,0,0.1"], "give 'auto' or X,Y,Z,YAW_DEG"),
+        (["--scenario", "II"], "a part's run is --part alone"),
+        (["--test", "2"], "a part's run has one test"),
+        (["--courses", "T1"], "T1 is T36"),
+        (["--courses", "course7"], "'course7' is not a course name"),
+    ],
+)
+def test_simulate_part_bad_flags_exit_with_one_line(parts, tmp_path, capsys, extra, says):
+    from afp_drake.cli import main
+
+    args = ["simulate", "--part", str(parts["sheet"]), "--out", str(tmp_path), "--quiet"]
+    code = main(args + extra)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and says in err[0], err
+
+
+def test_simulate_help_names_the_aliases_and_the_part_flags(capsys):
+    from afp_drake.cli import build_parser
+
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "T1 = T36" in text and "T6 = T06" in text
+    for flag in ("--part", "--courses", "--placement", "--skip-unreachable", "--force", "--feed"):
+        assert flag in text
