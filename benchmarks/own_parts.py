@@ -3,10 +3,10 @@
 1. `--placement auto` on the bundled blade's 41 courses: the search's CPU time (target
    ≤ 10 s), min and median of `--repeat` runs, each from the part's mesh and courses in
    memory (the courses are planned once, as `afp-drake paths` plans them).
-2. PID+NN on two middle courses of each of two parts made here with shapes the tests do
-   not use, each a full run (no shortened feed): a convex cylinder section in metres
-   (R = 0.6 m, 0.25 × 0.22 m) and a NACA 2412 wing section in millimetres (chord 260 mm,
-   span 220 mm). Targets per course: path RMSE ≤ 0.5 mm, contact-force RMSE ≤ 5 % of
+2. PID+NN on two middle courses of each of three parts made here with shapes and sizes
+   the tests do not use, each a full run (no shortened feed): a convex cylinder section in
+   metres (R = 0.6 m, 0.25 × 0.22 m), a NACA 2412 wing section in millimetres (chord
+   260 mm, span 220 mm) and a concave mould in millimetres (R = 0.6 m, 220 × 180 mm). Targets per course: path RMSE ≤ 0.5 mm, contact-force RMSE ≤ 5 % of
    f_d, no contact loss (from ContactResults, the force on the part).
 
     .venv/bin/python benchmarks/own_parts.py [--repeat 3] [--skip-runs]
@@ -58,6 +58,10 @@ def unseen_parts(out: Path) -> bool:
         ),
         "NACA 2412 wing, mm": shapes.airfoil_section(
             out / "naca2412_mm.stl", naca="2412", chord=0.26, span=0.22, units="mm"
+        ),
+        # A concave mould (found by a review): the one of the three that misses a bar.
+        "concave mould, mm": shapes.trough(
+            out / "trough_r600_mm.stl", radius=0.6, size=(0.22, 0.18), units="mm"
         ),
     }
     ok = True

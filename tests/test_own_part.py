@@ -135,7 +135,7 @@ def test_a_course_out_of_reach_is_named_with_where_and_why(parts):
     _, courses = part_courses(config)
     for name, _ in course_names(config, courses):
         assert f"course {name}: at s = 0.000 m" in text
-    assert "out of reach" in text and "--skip-unreachable" in text
+    assert "out of reach" in text and "none can be laid at this placement" in text
 
 
 def test_skip_unreachable_lays_the_others_and_lists_the_skipped(tmp_path):
@@ -229,3 +229,21 @@ def test_simulate_help_names_the_aliases_and_the_part_flags(capsys):
     assert "T1 = T36" in text and "T6 = T06" in text
     for flag in ("--part", "--courses", "--placement", "--skip-unreachable", "--force", "--feed"):
         assert flag in text
+
+
+def test_a_placement_into_the_robots_base_is_refused(parts):
+    config = part_config(parts["cylinder"], **{"cell.part.placement.auto": False})
+    config.cell.part.placement.p_WP = [0.0, 0.0, 0.1]
+    with pytest.raises(AfpInputError, match="overlaps the robot's base"):
+        AfpSimulation(config)
+
+
+def test_press_point_far_from_the_part_or_off_the_skin_is_refused(parts):
+    from afp_drake.cell.plant import PartConfig
+    from afp_drake.runs.press import part_press_point
+
+    part = PartConfig(stl=str(parts["cylinder"]))
+    with pytest.raises(AfpInputError, match="from the part's surface"):
+        part_press_point(part, point_P=[30.0, 20.0, 10.0])  # millimetres, not metres
+    with pytest.raises(AfpInputError, match="from the tool"):
+        part_press_point(part, point_P=[0.05, 0.0, -0.008])  # beside the side wall

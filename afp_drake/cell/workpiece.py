@@ -55,7 +55,8 @@ class PartPlacement:
     """Pose X_WP of the part frame P in the world frame W.
 
     Attributes:
-        p_WP: position of P's origin (the blade's bounding-box centre) in W, metres.
+        p_WP: position of P's origin in W, metres (the bundled blade's P is at its
+            bounding-box centre; a user's part keeps its STL's origin).
         rpy_WP_deg: roll, pitch, yaw of P in W (fixed-axis x-y-z), degrees.
         auto: the pose is searched for the courses to lay (p_WP, rpy_WP_deg unused).
     """

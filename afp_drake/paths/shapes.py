@@ -36,6 +36,10 @@ def heightfield_solid(
     |y| ≤ size[1]/2 (metres), side walls between them; written in `units`."""
     if units not in _SCALE:
         raise AfpInputError(f"units = {units!r}; use 'm' or 'mm'")
+    if not (len(size) == 2 and all(np.isfinite(size)) and min(size) > 0):
+        raise AfpInputError(f"size = {size} must be two lengths > 0 (m)")
+    if not (np.isfinite(resolution) and 0 < resolution <= min(size)):
+        raise AfpInputError(f"resolution = {resolution} must be in (0, {min(size)}] m")
     nx = max(2, int(np.ceil(size[0] / resolution)) + 1)
     ny = max(2, int(np.ceil(size[1] / resolution)) + 1)
     x, y = np.meshgrid(
@@ -71,12 +75,13 @@ def cylinder_section(
     size: tuple[float, float] = (0.28, 0.30),
     thickness: float = 0.01,
     units: str = "m",
+    resolution: float = 0.005,
 ) -> Path:
     """A convex cylinder section, axis along y: z = √(R² − x²) − R (top at z = 0)."""
     if size[0] / 2 >= radius:
         raise AfpInputError(f"size[0] = {size[0]} m must be below the diameter {2 * radius} m")
     return heightfield_solid(
-        path, lambda x, y: np.sqrt(radius**2 - x**2) - radius, size, thickness, units=units
+        path, lambda x, y: np.sqrt(radius**2 - x**2) - radius, size, thickness, resolution, units
     )
 
 
@@ -86,6 +91,7 @@ def curved_sheet(
     size: tuple[float, float] = (0.30, 0.26),
     thickness: float = 0.005,
     units: str = "m",
+    resolution: float = 0.005,
 ) -> Path:
     """A gently doubly curved sheet: z = a·cos(πx/L_x)·cos(πy/L_y) (a low dome)."""
     lx, ly = size
@@ -94,7 +100,8 @@ def curved_sheet(
         lambda x, y: amplitude * np.cos(np.pi * x / lx) * np.cos(np.pi * y / ly),
         size,
         thickness,
-        units=units,
+        resolution,
+        units,
     )
 
 
@@ -104,12 +111,13 @@ def trough(
     size: tuple[float, float] = (0.26, 0.28),
     thickness: float = 0.01,
     units: str = "m",
+    resolution: float = 0.005,
 ) -> Path:
     """A concave mould, a cylinder's inside with its axis along y: z = R − √(R² − x²)."""
     if size[0] / 2 >= radius:
         raise AfpInputError(f"size[0] = {size[0]} m must be below the diameter {2 * radius} m")
     return heightfield_solid(
-        path, lambda x, y: radius - np.sqrt(radius**2 - x**2), size, thickness, units=units
+        path, lambda x, y: radius - np.sqrt(radius**2 - x**2), size, thickness, resolution, units
     )
 
 
@@ -126,6 +134,11 @@ def airfoil_section(
     if len(naca) != 4 or not naca.isdigit():
         raise AfpInputError(f"naca = {naca!r}; give the 4 digits of a NACA profile, e.g. 2412")
     m, p, t = int(naca[0]) / 100, int(naca[1]) / 10, int(naca[2:]) / 100
+    if (m > 0) != (p > 0) or t <= 0:
+        raise AfpInputError(
+            f"naca = {naca!r}: a cambered profile needs both its camber (1st digit) and its "
+            "position (2nd) > 0 (or both 0), and a thickness (last two) > 0"
+        )
 
     def skins(x):
         u = np.clip(x / chord + 0.5, 0.0, 1.0)

@@ -39,6 +39,7 @@ from scipy.spatial import cKDTree
 
 from afp_drake.cell.plant import CellHandles
 from afp_drake.cell.workpiece import PartPlacement
+from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import PartMesh
 from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN
 from afp_drake.planning.reference import CoursePath, tool_rotation
@@ -47,6 +48,8 @@ from afp_drake.planning.reference import CoursePath, tool_rotation
 #: (trajectory.transfer_clearance), where the tool comes down and lifts off.
 LIFT_M = 0.05
 #: Smallest distance (m) from the arm's links and the head to the part on a course.
+#: (Distances are measured up to GOOD_CLEARANCE_M: a reported clearance of 36 mm means
+#: "at least 36 mm".)
 CLEARANCE_M = 0.010
 #: Comfortable joint margin and clearance, the scale of the placement score (the bundled
 #: blade's placement keeps 0.5 rad and 36 mm).
@@ -348,8 +351,8 @@ def check_course(
             q = q_new
             q_first = q if q_first is None else q_first
             low_margin = min(low_margin, ik.joint_margin(q))
+            low_clear = min(low_clear, ik.clearance(q, tree, X_PW))
             if not up:
-                low_clear = min(low_clear, ik.clearance(q, tree, X_PW))
                 low_dex = min(low_dex, ik.dexterity(q))
             if low_margin < margin:
                 problem = CourseProblem(path.name, *where[:3], "joint limit", lifted=where[3])
@@ -408,7 +411,8 @@ def describe_problem(ik: FastIk, problem: CourseProblem, path: CoursePath, seed)
             "collision": f"the arm within {CLEARANCE_M * 1e3:.0f} mm of the part",
         }[problem.reason]
         return f"{problem.reason} ({what})"
-    p, nn, tt = path.at(problem.s_m)
+    _, nn, tt = path.at(problem.s_m)
+    p = np.asarray(problem.p_W)  # the failing point: on the course, or lifted above it
     dist = min(
         _out_of_reach(ik, RigidTransform(tool_rotation(nn, tt, f), p), seed) for f in (False, True)
     )
@@ -452,8 +456,15 @@ def check_courses(
 ) -> list[CourseProblem]:
     """Each course in world that cannot be laid, with where along it and why (the
     reason filled in: how far out of reach, joint limit, collision)."""
+    points = part_points(part)
+    overlap = base_overlap(points, X_WP)
+    if overlap:
+        raise AfpInputError(
+            f"{part.path} at p_WP = {np.round(X_WP.translation(), 4).tolist()} m: {overlap}; "
+            "place it elsewhere (--placement X,Y,Z,YAW_DEG, or auto)"
+        )
     ik = FastIk(cell, margin)
-    tree = cKDTree(part_points(part))
+    tree = cKDTree(points)
     X_PW = X_WP.inverse()
     problems = []
     seed = np.asarray(q_seed, dtype=float)
@@ -468,25 +479,43 @@ def check_courses(
     return problems
 
 
-def candidate_placements(part: PartMesh, courses_P: list[CoursePath]) -> list[PartPlacement]:
+def base_overlap(points_P: np.ndarray, X_WP: RigidTransform) -> str:
+    """Why the part at X_WP cannot be there, or "": below the robot's mounting surface
+    (z_W < 0), or into its base column (within BASE_RADIUS_M of z_W below BASE_HEIGHT_M),
+    judged on points of the part's surface (part_points: no triangle straddles unseen)."""
+    v_W = points_P @ X_WP.rotation().matrix().T + X_WP.translation()
+    if v_W[:, 2].min() < -1e-6:
+        return (
+            f"the part reaches {v_W[:, 2].min() * 1e3:.0f} mm below the robot's mounting "
+            "surface (z_W = 0)"
+        )
+    inside = (np.hypot(v_W[:, 0], v_W[:, 1]) < BASE_RADIUS_M) & (v_W[:, 2] < BASE_HEIGHT_M)
+    if inside.any():
+        return (
+            f"the part overlaps the robot's base (within {BASE_RADIUS_M * 1e3:.0f} mm of its "
+            f"axis below {BASE_HEIGHT_M * 1e3:.0f} mm), e.g. at "
+            f"{np.round(v_W[inside][0], 3).tolist()} m"
+        )
+    return ""
+
+
+def candidate_placements(
+    part: PartMesh, courses_P: list[CoursePath], points_P: np.ndarray | None = None
+) -> list[PartPlacement]:
     """The poses searched: z_P up, four yaws, the courses' centre at DISTANCES_M in front
-    of the robot and their top at HEIGHTS_M; poses that put the part into the robot's
-    base column are left out."""
+    of the robot and their top at HEIGHTS_M; poses below the robot's mounting surface or
+    into its base are left out (`base_overlap`)."""
     pts = np.concatenate([c.points_W for c in courses_P])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre_P = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
-    vertices = np.asarray(part.mesh.vertices)
+    points_P = part_points(part) if points_P is None else points_P
     out = []
     for yaw in YAWS_DEG:
-        R = RollPitchYaw(0.0, 0.0, np.radians(yaw)).ToRotationMatrix().matrix()
+        R = RollPitchYaw(0.0, 0.0, np.radians(yaw)).ToRotationMatrix()
         for x in DISTANCES_M:
             for z in HEIGHTS_M:
-                p_WP = np.array([x, 0.0, z]) - R @ centre_P
-                v_W = vertices @ R.T + p_WP
-                if v_W[:, 2].min() < 0.0:
-                    continue  # below the robot's mounting surface
-                r = np.hypot(v_W[:, 0], v_W[:, 1])
-                if np.any((r < BASE_RADIUS_M) & (v_W[:, 2] < BASE_HEIGHT_M)):
+                p_WP = np.array([x, 0.0, z]) - R.matrix() @ centre_P
+                if base_overlap(points_P, RigidTransform(R, p_WP)):
                     continue
                 out.append(PartPlacement(p_WP=p_WP.round(6).tolist(), rpy_WP_deg=[0, 0, yaw]))
     return out
@@ -534,11 +563,10 @@ def choose_placement(
     """The best candidate placement for laying `courses_P` (part frame); see the module."""
     t0 = time.perf_counter()
     ik = FastIk(cell, margin)
-    tree = cKDTree(part_points(part))
-    candidates = candidate_placements(part, courses_P)
+    points = part_points(part)
+    tree = cKDTree(points)
+    candidates = candidate_placements(part, courses_P, points)
     if not candidates:
-        from afp_drake.errors import AfpInputError
-
         raise AfpInputError(
             f"{part.path}: no candidate placement keeps the part above the robot's mounting "
             "surface and out of its base; place it with --placement X,Y,Z,YAW_DEG"

@@ -267,7 +267,7 @@ class ScenarioConfig:
     #: ones. The courses are laid in the part's course order (Scenario I: as listed).
     courses: list[str] = field(default_factory=lambda: ["T1"])
     #: A part's run: lay the courses that can be laid and list the others in the summary
-    #: (skipped_courses) instead of stopping at the first one that cannot.
+    #: (skipped_courses) instead of stopping with one line per course that cannot.
     skip_unreachable: bool = False
     #: A part's run: how its courses are planned (ignored by Scenarios I and II, whose
     #: courses are the bundled blade's default plan).

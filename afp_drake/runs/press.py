@@ -146,7 +146,9 @@ def part_press_point(
 
     config = preset("part")
     config.cell.part = dataclasses.replace(
-        part, placement=config.cell.part.placement, collision_faces=0
+        part,
+        placement=config.cell.part.placement,
+        collision_faces=config.cell.part.collision_faces,  # the contact mesh simulate uses
     )
     if course:
         config.scenario.courses = [course]
@@ -172,20 +174,32 @@ def part_press_point(
     mesh, courses = part_courses(config)
     from afp_drake.runs.scenario import course_names
 
-    name = course_names(config, courses)[0][0]
+    try:
+        name = course_names(config, courses)[0][0]
+    except AfpInputError as e:
+        raise AfpInputError(str(e).replace("scenario.courses", "--course", 1)) from None
     chosen = {c.name: c for c in courses}[name]
     if point_P is None:
         k = int(np.argmin(np.abs(chosen.arc_length - chosen.arc_length[-1] / 2)))
         p_P, n_P, t_P = chosen.positions[k], chosen.normals[k], chosen.tangents[k]
         where = f"course {name}, its middle (s = {chosen.arc_length[k]:.3f} m)"
     else:
-        closest, _, face = mesh.mesh.nearest.on_surface(np.atleast_2d(point_P))
+        closest, distance, face = mesh.mesh.nearest.on_surface(np.atleast_2d(point_P))
         p_P, n_P = closest[0], mesh.mesh.face_normals[face[0]]
-        if n_P[2] < 0:
+        if distance[0] > PRESS_POINT_RANGE_M:
+            raise AfpInputError(
+                f"--point {list(point_P)}: {distance[0]:.3g} m from the part's surface "
+                f"(nearest {np.round(p_P, 4).tolist()}); give a point on or near the part, in "
+                f"its frame in metres (the part's extents: "
+                f"{np.round(mesh.mesh.bounds, 4).tolist()} m)"
+            )
+        max_tilt = config.scenario.toolpaths.max_tilt_deg
+        if n_P[2] < np.cos(np.radians(max_tilt)):
             raise AfpInputError(
                 f"--point {list(point_P)}: the nearest surface point "
-                f"{np.round(p_P, 4).tolist()} (part frame) faces away from the tool (normal "
-                f"{np.round(n_P, 3).tolist()}); give a point near the layup skin (+z)"
+                f"{np.round(p_P, 4).tolist()} (part frame) has the normal "
+                f"{np.round(n_P, 3).tolist()}, more than {max_tilt:g}° from the tool "
+                "(which comes down along −z of the part); give a point near the layup skin"
             )
         t_P = chosen.tangents[len(chosen.tangents) // 2]
         where = f"the surface point {np.round(p_P, 4).tolist()} m (part frame) nearest --point"
@@ -219,6 +233,8 @@ def run_press(demo: PressDemo, duration: float) -> dict:
     return out
 
 
+#: How far (m) `--point` may be from the part's surface.
+PRESS_POINT_RANGE_M = 0.02
 #: Deviation of the measured from the commanded press force that `press` warns about.
 PRESS_FORCE_TOLERANCE = 0.05
 
@@ -296,7 +312,8 @@ def register_cli(subparsers) -> None:
         default="",
         metavar="auto|X,Y,Z,YAW_DEG",
         help="with --part: where the part goes in the cell, as for `afp-drake simulate` "
-        "(default auto: the pose simulate would search for the part's middle courses)",
+        "(default auto: the pose simulate would search for the part's two middle courses, or "
+        "for --course)",
     )
     p.add_argument("--force", type=float, default=10.0, help="press force (N)")
     p.add_argument("--duration", type=float, default=2.0, help="simulated time (s)")

@@ -141,6 +141,13 @@ def course_names(config: SimulationConfig, courses: list[Course]) -> list[tuple[
                 f"{part_stl_path(config.cell.part).name}; its {len(courses)} courses are "
                 f"{span} (`afp-drake paths` writes them)"
             )
+    names = [name for name, _ in out]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise AfpInputError(
+            f"scenario.courses = {s.courses} lays {', '.join(twice)} twice (T1-T6 are "
+            "aliases: T1 is T36, …)"
+        )
     if s.name == PART_SCENARIO:  # the part's course order
         out.sort(key=lambda pair: have[pair[0]])
     return out
@@ -199,6 +206,13 @@ def resolve_placement(config: SimulationConfig) -> tuple[SimulationConfig, Place
     choice = choose_placement(
         _probe_cell(config), mesh, paths_P, margin=config.trajectory.joint_margin
     )
+    if choice.courses_ok == 0:
+        raise AfpInputError(
+            f"{part_stl_path(config.cell.part)}: no candidate placement lets any of the "
+            f"courses be laid; at the best of the {choice.candidates}:\n  "
+            + "\n  ".join(p.line() for p in choice.problems)
+            + "\n(a smaller part, other courses, or --placement X,Y,Z,YAW_DEG)"
+        )
     out = copy.deepcopy(config)
     out.cell.part.placement = PartPlacement(
         p_WP=[float(x) for x in choice.placement.p_WP],
@@ -210,11 +224,15 @@ def resolve_placement(config: SimulationConfig) -> tuple[SimulationConfig, Place
 
 def unreachable_message(problems: list[CourseProblem], total: int) -> str:
     lines = [p.line() for p in problems]
+    hint = (
+        "scenario.skip_unreachable / --skip-unreachable lays the others; "
+        if len(problems) < total
+        else "none can be laid at this placement; "
+    )
     return (
         f"{len(problems)} of the {total} courses cannot be laid:\n  "
         + "\n  ".join(lines)
-        + "\n(scenario.skip_unreachable / --skip-unreachable lays the others; "
-        "--placement X,Y,Z,YAW_DEG places the part yourself)"
+        + f"\n({hint}--placement auto or X,Y,Z,YAW_DEG places the part elsewhere)"
     )
 
 

@@ -250,9 +250,12 @@ def course_summary(handles: AfpHandles) -> dict:
         out["course_aliases"] = dict(handles.aliases)
     if c.scenario.name == PART_SCENARIO:
         placement = c.cell.part.placement
+        from afp_drake.runs.scenario import part_courses
+
         out["part"] = {
             "stl": str(part_stl_path(c.cell.part)),
             "units": c.cell.part.units,
+            "units_read": part_courses(c)[0].units,
             "p_WP": list(placement.p_WP),
             "rpy_WP_deg": list(placement.rpy_WP_deg),
             "placement": "auto" if handles.placement is not None else "config",
@@ -431,7 +434,14 @@ def format_summary(summary: dict) -> str:
     aliases = summary.get("course_aliases", {})
     if summary.get("courses"):
         named = [f"{c} ({aliases[c]})" if c in aliases else c for c in summary["courses"]]
-        lines.append(f"  courses laid: {', '.join(named)}")
+        lines.append(f"  courses planned: {', '.join(named)}")
+    part = summary.get("part")
+    if part:
+        how = "searched (--placement auto)" if part.get("placement") == "auto" else "as configured"
+        lines.append(
+            f"  part: {Path(part['stl']).name} at p_WP {np.round(part['p_WP'], 4).tolist()} m, "
+            f"yaw {part['rpy_WP_deg'][2]:g}°, {how}"
+        )
     for skipped in summary.get("skipped_courses", []):
         lines.append(f"  skipped: {skipped['message']}")
     no_contact = summary.get("contact_phase_s", 1.0) == 0.0
@@ -473,8 +483,12 @@ def resolve_from_args(args: argparse.Namespace):
         flag("cell.part.stl", args.part, "--part")
     if getattr(args, "units", None):
         flag("cell.part.units", args.units, "--units")
-    if getattr(args, "courses", None):
+    if getattr(args, "courses", None) is not None:
         names_ = [c.strip() for c in args.courses.split(",") if c.strip()]
+        if not names_:
+            raise AfpInputError(
+                f"--courses {args.courses!r}: give course names, e.g. T03,T07, or all"
+            )
         flag("scenario.courses", names_, "--courses")
     if getattr(args, "placement", None):
         text = args.placement.strip()
@@ -504,9 +518,17 @@ def resolve_from_args(args: argparse.Namespace):
                 "(0: the approach and one pass of the courses)"
             )
         flags["scenario.duration"] = args.duration
-    return resolve_config(
+    resolved = resolve_config(
         scenario, args.test, args.controller, args.config or None, flags, args.set or (), names
     )
+    if resolved.config.scenario.name != PART_SCENARIO:
+        for name in ("placement", "units", "skip_unreachable"):
+            if getattr(args, name, None):
+                raise AfpInputError(
+                    f"--{name.replace('_', '-')} is for a part's run (--part PART.stl); the "
+                    "paper's scenarios keep the bundled blade where it is"
+                )
+    return resolved
 
 
 def _run_cli(args: argparse.Namespace) -> int:
