@@ -6,7 +6,8 @@
 2. PID+NN on two middle courses of each of three parts made here with shapes and sizes
    the tests do not use, each a full run (no shortened feed): a convex cylinder section in
    metres (R = 0.6 m, 0.25 × 0.22 m), a NACA 2412 wing section in millimetres (chord
-   260 mm, span 220 mm) and a concave mould in millimetres (R = 0.6 m, 220 × 180 mm). Targets per course: path RMSE ≤ 0.5 mm, contact-force RMSE ≤ 5 % of
+   260 mm, span 220 mm) and a concave mould in millimetres (R = 0.6 m, 220 × 180 mm).
+   Targets per course: path RMSE ≤ 0.5 mm, contact-force RMSE ≤ 5 % of
    f_d, no contact loss (from ContactResults, the force on the part).
 
     .venv/bin/python benchmarks/own_parts.py [--repeat 3] [--skip-runs]
