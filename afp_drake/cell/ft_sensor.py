@@ -13,7 +13,7 @@ In transients the tool's inertia forces remain in the reading, as on a real sens
 """
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -39,6 +39,10 @@ class FtSensorConfig:
     delay_steps: transport delay in sample periods (0 = off).
     period: sample period of the processed measurement (s).
     seed: seed of the noise generator.
+    bias_force: offset of the force reading left after taring, [Fx, Fy, Fz] in S, N
+        (empty = none); it drifts at bias_drift (N/s, 3 values in S; empty = no drift):
+        bias(t) = bias_force + bias_drift · t (a strain-gauge sensor's thermal drift). It
+        is in the raw signal: the low-pass filter and the delay see it too.
     """
 
     inertia_compensation: bool = False
@@ -48,6 +52,11 @@ class FtSensorConfig:
     delay_steps: int = 0
     period: float = 1e-3
     seed: int = 0
+    bias_force: list[float] = field(default_factory=list)  # N, in S
+    bias_drift: list[float] = field(default_factory=list)  # N/s, in S
+
+    def has_bias(self) -> bool:
+        return any(self.bias_force) or any(self.bias_drift)
 
     def any_processing(self) -> bool:
         return bool(
@@ -55,7 +64,17 @@ class FtSensorConfig:
             or self.noise_torque_std > 0
             or self.lowpass_cutoff_hz > 0
             or self.delay_steps > 0
+            or self.has_bias()
         )
+
+    def bias_at(self, t: float) -> np.ndarray:
+        """The force bias at time t, in S (N)."""
+        b = np.zeros(3)
+        if self.bias_force:
+            b += np.asarray(self.bias_force, dtype=float)
+        if self.bias_drift:
+            b += np.asarray(self.bias_drift, dtype=float) * t
+        return b
 
     def validate(self) -> None:
         for name in ("noise_force_std", "noise_torque_std", "lowpass_cutoff_hz"):
@@ -68,6 +87,13 @@ class FtSensorConfig:
             )
         if not (np.isfinite(self.period) and self.period > 0):
             raise AfpInputError(f"ft_sensor.period = {self.period!r} must be > 0")
+        for name, top, unit in (("bias_force", 50.0, "N"), ("bias_drift", 1.0, "N/s")):
+            v = getattr(self, name)
+            if v and (len(v) != 3 or not np.isfinite(v).all() or np.abs(np.asarray(v)).max() > top):
+                raise AfpInputError(
+                    f"ft_sensor.{name} = {list(v)} must be empty or 3 values (Fx, Fy, Fz in "
+                    f"the sensor frame S) within ±{top:g} {unit}"
+                )
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -148,6 +174,7 @@ class ForceTorqueSensor(LeafSystem):
                 plant.get_body_spatial_accelerations_output_port().Allocate(),
             )
         self._tool_mass = float(tool_mass)
+        self._has_bias = self._config.has_bias()
         self._mc = self._tool_mass * self._p_SCm  # the tool's first moment of mass, kg·m
         self._compiled = bool(compiled) and not self._config.any_processing()
         if self._compiled:
@@ -281,6 +308,8 @@ class ForceTorqueSensor(LeafSystem):
         """Noise + low-pass applied to the current ideal reading (before the delay)."""
         R_WS = self._R_WS(context) if R_WS is None else R_WS
         x = self._ideal(context, R_WS) + context.get_discrete_state(self._noise).get_value()
+        if self._has_bias:
+            x[:3] += self._config.bias_at(context.get_time())
         y_prev = context.get_discrete_state(self._filtered).get_value()
         return y_prev + self._alpha * (x - y_prev)
 

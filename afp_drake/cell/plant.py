@@ -52,6 +52,7 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import DiagramBuilder
 
 from afp_drake import MODELS_DIR, PROJECT_ROOT
+from afp_drake.cell.disturbances import JointFrictionConfig, PayloadConfig
 from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import PartMesh, decimated, load_part_mesh, obj_for_drake
@@ -89,6 +90,25 @@ class RollerConfig:
 
 
 @dataclass
+class PartPoseError:
+    """Where the part really is against its nominal pose `placement` (the courses are
+    planned on the nominal pose; the plant holds the part here): a shift dp_W of P's
+    origin in world (m) and a rotation drpy_deg (roll, pitch, yaw in W, degrees) about P's
+    origin, X_WPa = [R(drpy) R_WP, p_WP + dp_W]. Zero by default."""
+
+    dp_W: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m
+    drpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # degrees
+
+    def is_zero(self) -> bool:
+        return not any(self.dp_W) and not any(self.drpy_deg)
+
+    def applied_to(self, X_WP: RigidTransform) -> RigidTransform:
+        """The part's pose as placed, X_WPa, from the nominal X_WP."""
+        R = RollPitchYaw(np.radians(self.drpy_deg)).ToRotationMatrix()
+        return RigidTransform(R @ X_WP.rotation(), X_WP.translation() + np.asarray(self.dp_W))
+
+
+@dataclass
 class PartConfig:
     """The part laid on: an STL (binary or ASCII) at the pose `placement` (X_WP).
 
@@ -106,6 +126,12 @@ class PartConfig:
     mu_dynamic: float = 0.3  # Coulomb friction, sliding
     hunt_crossley_dissipation: float = 5.0  # s/m
     name: str = "part"  # the part's model instance name
+    #: The part as placed in the plant against `placement` (the planning's pose).
+    pose_error: PartPoseError = field(default_factory=PartPoseError)
+    #: Pa. 0 (default): a rigid part. > 0: the part gives, a compliant-hydroelastic body
+    #: of this modulus (a layup on a soft core): Drake gives a compliant surface mesh its
+    #: convex hull's tetrahedral mesh, pressure E·(depth / the hull's inner depth).
+    hydroelastic_modulus: float = 0.0
 
 
 @dataclass
@@ -121,6 +147,10 @@ class CellConfig:
     part: PartConfig = field(default_factory=PartConfig)
     #: Joint viscous damping (N·m·s/rad), 6 values; empty keeps the model's identified values.
     joint_damping: list[float] = field(default_factory=list)
+    #: Coulomb + Stribeck joint friction, added as joint torques (off: coulomb empty).
+    joint_friction: JointFrictionConfig = field(default_factory=JointFrictionConfig)
+    #: A payload on the head that the controller's models do not know (off: mass 0).
+    payload: PayloadConfig = field(default_factory=PayloadConfig)
 
 
 @dataclass
@@ -140,9 +170,13 @@ class CellHandles:
     p_SToolcm: np.ndarray  # tool COM in S (m)
     M_SToolSo_S: np.ndarray  # tool spatial inertia about So in S, 6 × 6 [rot; trans]
     part_mesh: PartMesh | None
-    X_WP: RigidTransform
+    X_WP: RigidTransform  # the part as placed in the plant (nominal + pose_error)
     arm_joints: list[Joint]
     config: CellConfig
+    #: The controller's model of arm + head (no payload), for gravity compensation, when
+    #: the plant carries a payload it does not know; None: the plant is the model.
+    model_plant: MultibodyPlant | None = None
+    X_WP_nominal: RigidTransform | None = None  # the part's pose the courses are planned on
 
 
 def _positive(name: str, value: float) -> None:
@@ -183,6 +217,28 @@ def validate_cell_config(config: CellConfig) -> None:
             f"cell.part.placement: p_WP and rpy_WP_deg need 3 finite values each "
             f"(got {pl.p_WP} and {pl.rpy_WP_deg})"
         )
+    e = config.part.pose_error
+    if (
+        len(e.dp_W) != 3
+        or len(e.drpy_deg) != 3
+        or not np.isfinite(list(e.dp_W) + list(e.drpy_deg)).all()
+        or np.abs(e.dp_W).max() > 0.05
+        or np.abs(e.drpy_deg).max() > 5.0
+    ):
+        raise AfpInputError(
+            f"cell.part.pose_error: dp_W needs 3 values in [-0.05, 0.05] m and drpy_deg 3 "
+            f"in [-5, 5]° (a part off its nominal pose, not another placement; got {e.dp_W} "
+            f"and {e.drpy_deg})"
+        )
+    modulus = config.part.hydroelastic_modulus
+    if not (np.isfinite(modulus) and (modulus == 0.0 or 1e4 <= modulus <= 1e11)):
+        raise AfpInputError(
+            f"cell.part.hydroelastic_modulus = {modulus!r} must be 0 (rigid) or in [1e4, 1e11] Pa"
+        )
+    config.joint_friction.validate()
+    config.payload.validate()
+    if config.payload.mass > 0 and not config.with_head:
+        raise AfpInputError("cell.payload.mass > 0 needs the head (cell.with_head: true)")
     if config.joint_damping and (
         len(config.joint_damping) != 6 or any(d < 0 for d in config.joint_damping)
     ):
@@ -246,7 +302,12 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
         ft_weld = plant.GetJointByName(FT_WELD_JOINT, head)
         sensor_frame = ft_weld.frame_on_child()
 
-    X_WP = config.part.placement.X_WP()
+    payload = None
+    if head is not None and config.payload.mass > 0:
+        payload = _add_payload(plant, head, config.payload)
+
+    X_WP_nominal = config.part.placement.X_WP()
+    X_WP = config.part.pose_error.applied_to(X_WP_nominal)
     part = None
     if part_mesh is not None:
         part = add_rigid_part(plant, part_mesh, X_WP, config.part)
@@ -254,7 +315,8 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
     plant.Finalize()
     _filter_self_collisions(plant, scene_graph, [m for m in (arm, head) if m is not None])
     if head is not None:
-        tool_mass, p_SToolcm, M_tool = _distal_mass_properties(plant, ft_weld)
+        # The F/T tool model: the nominal tool, without a payload the model does not know.
+        tool_mass, p_SToolcm, M_tool = _distal_mass_properties(plant, ft_weld, exclude=payload)
     return CellHandles(
         plant=plant,
         scene_graph=scene_graph,
@@ -272,7 +334,40 @@ def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> C
         X_WP=X_WP,
         arm_joints=arm_joints,
         config=config,
+        model_plant=_model_plant(config) if payload is not None else None,
+        X_WP_nominal=X_WP_nominal,
     )
+
+
+#: The payload body's name (welded to the head's `afp_head` body).
+PAYLOAD_BODY = "unmodelled_payload"
+
+
+def _add_payload(plant: MultibodyPlant, head: ModelInstanceIndex, payload: PayloadConfig):
+    """A solid sphere of the payload's mass welded to the head at p_HPcm."""
+    body = plant.AddRigidBody(
+        PAYLOAD_BODY,
+        head,
+        SpatialInertia.SolidSphereWithMass(float(payload.mass), float(payload.radius)),
+    )
+    head_body = plant.GetBodyByName("afp_head", head)
+    plant.WeldFrames(
+        head_body.body_frame(), body.body_frame(), RigidTransform(np.asarray(payload.p_HPcm))
+    )
+    return body
+
+
+def _model_plant(config: CellConfig) -> MultibodyPlant:
+    """The controller's model: arm + nominal head (no payload, no geometry, no part),
+    the same joints in the same order as the plant's."""
+    model = MultibodyPlant(config.time_step)
+    parser = Parser(model)
+    (arm,) = parser.AddModels(str(ARM_URDF))
+    model.WeldFrames(model.world_frame(), model.GetFrameByName("base_link", arm))
+    (head,) = parser.AddModels(str(HEAD_URDF))
+    model.WeldFrames(model.GetFrameByName("flange", arm), model.GetFrameByName("afp_adapter", head))
+    model.Finalize()
+    return model
 
 
 def add_afp_head(
@@ -324,7 +419,12 @@ def add_rigid_part(
     )
     plant.WeldFrames(plant.world_frame(), body.body_frame(), X_WP)
     props = ProximityProperties()
-    AddRigidHydroelasticProperties(properties=props)
+    if part.hydroelastic_modulus > 0:
+        AddCompliantHydroelasticProperties(
+            resolution_hint=0.01, hydroelastic_modulus=part.hydroelastic_modulus, properties=props
+        )
+    else:
+        AddRigidHydroelasticProperties(properties=props)
     AddContactMaterial(
         dissipation=part.hunt_crossley_dissipation,
         friction=CoulombFriction(part.mu_static, part.mu_dynamic),
@@ -351,10 +451,11 @@ def _filter_self_collisions(
 
 
 def _distal_mass_properties(
-    plant: MultibodyPlant, weld: Joint
+    plant: MultibodyPlant, weld: Joint, exclude=None
 ) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, COM (in the weld's child frame S) and spatial inertia about So in S of the
-    bodies the F/T weld carries: the subtree rooted at the weld's child body."""
+    bodies the F/T weld carries: the subtree rooted at the weld's child body (without the
+    body `exclude`, a payload the tool model does not know)."""
     context = plant.CreateDefaultContext()
     S = weld.frame_on_child()
     children: dict[BodyIndex, list[BodyIndex]] = {}
@@ -364,7 +465,8 @@ def _distal_mass_properties(
     distal, stack = [], [weld.child_body().index()]
     while stack:
         b = stack.pop()
-        distal.append(plant.get_body(b))
+        if exclude is None or b != exclude.index():
+            distal.append(plant.get_body(b))
         stack.extend(children.get(b, []))
     mass = sum(b.default_mass() for b in distal)
     p = np.zeros(3)

@@ -167,7 +167,8 @@ class BackpropCompensator(ParameterizedSystem):
             initial_output_layer: "zero" (v̄ = 0, default) or "pattern" (see
                 `neural_net.initial_weights`).
             sliding_gain, gain_output, gain_hidden, leakage: Λ, K_W, K_V, κ of "lyapunov".
-            error_clip: |e| used by the backprop step is clipped at this (units of e;
+            error_clip: |e| used by the backprop step is clipped at this, and |s| of the
+                Lyapunov step at Λ·error_clip (units of e;
                 default ∞, the paper's law). Under a large error (a 0.17 m initial
                 offset) the unclipped step drives the nets into saturation, where
                 o(1 − o) → 0 and they cannot unlearn; the clip bounds how fast they learn
@@ -498,6 +499,9 @@ class BackpropCompensator(ParameterizedSystem):
                 increment = nn.layer_increments(fw.weights, fw.x_aug, fw.h, delta_out)
             else:
                 s = (fw.e - e_prev) / self._time_step + p.sliding_gain * fw.e
+                if p.clips_error:  # |s| at most Λ·error_clip: a bounded learning speed
+                    s_max = p.sliding_gain * p.error_clip
+                    s = np.minimum(np.maximum(s, -s_max), s_max)
                 increment = nn.lyapunov_increment(
                     fw.weights,
                     fw.x_aug,
@@ -596,6 +600,9 @@ class BackpropCompensator(ParameterizedSystem):
                 learned = list(map(operator.add, w, increment))
             else:
                 s = (fw.e - e_prev) / self._time_step + p.sliding_gain_float * fw.e
+                if p.clips_error:
+                    s_max = p.sliding_gain_float * p.error_clip_float
+                    s = min(max(s, -s_max), s_max)
                 increment = nn.layer_increments_one(w, fw.x_aug, fw.h, plant_sign * s)
                 leak = p.leakage_float * abs(s)
                 k_hidden = self._time_step * p.gain_hidden_float

@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
+from afp_drake.cell.disturbances import TowTensionConfig
 from afp_drake.cell.ft_sensor import FtSensorConfig
 from afp_drake.cell.plant import (
     CellConfig,
@@ -157,6 +158,15 @@ class NnConfig:
     #: |e| the learning step uses is clipped here (units of e; [] means no clip: the
     #: paper's law). See BackpropCompensator.
     error_clip: list[float] = field(default_factory=lambda: [0.01] * 6)
+    #: update_rule "lyapunov" only (Theorem 1, docs/design.md §3.7), per channel: Λ of the
+    #: sliding error s = ė + Λe (1/s), K_W and K_V (1/s per unit of s) and Lewis's
+    #: e-modification leakage κ (dimensionless; 0 is the paper's law). Empty: the block's
+    #: defaults (Λ 5, K_W 5, K_V 1, κ 0). The preset `pid-nn-lyapunov` sets tuned values
+    #: (LYAPUNOV_NN).
+    sliding_gain: list[float] = field(default_factory=list)
+    gain_output: list[float] = field(default_factory=list)
+    gain_hidden: list[float] = field(default_factory=list)
+    leakage: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -247,6 +257,8 @@ class ScenarioConfig:
     perturbation: PerturbationConfig = field(
         default_factory=lambda: PerturbationConfig(amplitude=TEST_AMPLITUDE_N[DEFAULT_TEST])
     )
+    #: The tow's pull on the head along the course (off: tension and amplitude 0).
+    tow_tension: TowTensionConfig = field(default_factory=TowTensionConfig)
 
 
 @dataclass
@@ -376,6 +388,7 @@ def validate_config(config: SimulationConfig) -> None:
         )
     if not (np.isfinite(p.amplitude) and p.amplitude >= 0):
         raise AfpInputError(f"scenario.perturbation.amplitude = {p.amplitude!r} must be ≥ 0 N")
+    s.tow_tension.validate()
 
     if c.type not in CONTROLLERS:
         raise AfpInputError(f"controller.type = {c.type!r}; use one of {', '.join(CONTROLLERS)}")
@@ -411,6 +424,9 @@ def validate_config(config: SimulationConfig) -> None:
             raise AfpInputError(
                 f"controller.{label}.update_rule = {nn.update_rule!r}; use 'backprop' or 'lyapunov'"
             )
+        for name in ("sliding_gain", "gain_output", "gain_hidden", "leakage"):
+            if getattr(nn, name):
+                _vector(f"controller.{label}.{name}", getattr(nn, name), n, nonnegative=True)
     if int(c.contact_dwell) != c.contact_dwell or c.contact_dwell < 1:
         raise AfpInputError(
             f"controller.contact_dwell = {c.contact_dwell!r} must be an integer ≥ 1"

@@ -23,6 +23,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba
 from pydrake.math import RigidTransform
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.perception import PointCloud
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
@@ -36,6 +37,7 @@ from pydrake.systems.primitives import (
 )
 
 from afp_drake.cell.contact_patch import ContactPatch
+from afp_drake.cell.disturbances import JointFriction, TowTension
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.controllers import (
@@ -120,6 +122,7 @@ def build_afp_diagram(
     systems = _add_sensing(builder, cell, refs, config)
     systems |= _add_controller(builder, cell, refs, systems, config.controller, config)
     systems |= _add_perturbation(builder, cell, refs, systems["contact_state"], config)
+    systems |= _add_joint_friction(builder, cell, refs, config)
     loggers = _add_loggers(builder, cell, refs, systems, config)
     visualizer = _add_visualization(builder, cell, plan.trajectory, meshcat)
     diagram = builder.Build()
@@ -341,9 +344,12 @@ def _add_mixer(builder, cell: CellHandles, tau_q, u_f, J_C, in_contact, c: Contr
     builder.Connect(in_contact, mixer.GetInputPort("selection_enabled"))
     systems = {}
     if c.gravity_compensation:
+        # The controller's model of arm + head: the plant itself, unless the plant carries
+        # a payload the model does not know (cell.payload).
+        model = cell.model_plant if cell.model_plant is not None else plant
         gravity = builder.AddNamedSystem(
             "gravity_compensation",
-            InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+            InverseDynamics(model, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
         )
         builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
         builder.Connect(
@@ -368,6 +374,11 @@ def _compensator(nn: NnConfig, n_channels: int, time_step: float) -> BackpropCom
         weight_bound=nn.weight_bound,
         seed=nn.seed,
         error_clip=nn.error_clip if nn.error_clip else np.inf,
+        **{
+            name: getattr(nn, name)
+            for name in ("sliding_gain", "gain_output", "gain_hidden", "leakage")
+            if getattr(nn, name)
+        },
     )
 
 
@@ -404,10 +415,56 @@ def _add_perturbation(
     )
     builder.Connect(refs.frame["unload"], scale.get_input_port())
     builder.Connect(scale.get_output_port(), pert.GetInputPort("scale"))
-    builder.Connect(
-        pert.GetOutputPort("applied_spatial_force"), plant.get_applied_spatial_force_input_port()
+    systems = {"perturbation": pert, "perturbation_scale": scale}
+    forces = pert.GetOutputPort("applied_spatial_force")
+    tow = config.scenario.tow_tension
+    if tow.enabled():  # only then: the default diagram is the paper's
+        tow_body, p_BoC_B = perturbation_site(cell, tow.site)
+        tension = builder.AddNamedSystem(
+            "tow_tension",
+            TowTension(
+                tow.tension,
+                tow.amplitude,
+                tow.frequency,
+                body_index=tow_body.index(),
+                p_BoBq_B=p_BoC_B,
+            ),
+        )
+        builder.Connect(refs.frame["R_WT"], tension.GetInputPort("R_WT"))
+        builder.Connect(contact.GetOutputPort("in_contact"), tension.GetInputPort("enabled"))
+        builder.Connect(scale.get_output_port(), tension.GetInputPort("scale"))
+        both = builder.AddNamedSystem("applied_forces", ExternallyAppliedSpatialForceMultiplexer(2))
+        builder.Connect(forces, both.get_input_port(0))
+        builder.Connect(tension.GetOutputPort("applied_spatial_force"), both.get_input_port(1))
+        forces = both.get_output_port()
+        systems["tow_tension"] = tension
+    builder.Connect(forces, plant.get_applied_spatial_force_input_port())
+    return systems
+
+
+def _add_joint_friction(
+    builder: DiagramBuilder, cell: CellHandles, refs: _References, config: SimulationConfig
+) -> dict:
+    """Coulomb + Stribeck joint friction (cell.joint_friction) as joint torques, only when
+    it is on."""
+    f = config.cell.joint_friction
+    if not f.enabled():
+        return {}
+    plant = cell.plant
+    n = plant.num_velocities()
+    tau_c, tau_s = np.zeros(n), np.zeros(n)
+    for k, joint in enumerate(cell.arm_joints):  # in the plant's velocity order
+        tau_c[joint.velocity_start()] = f.coulomb[k]
+        tau_s[joint.velocity_start()] = f.static[k] if f.static else f.coulomb[k]
+    friction = builder.AddNamedSystem(
+        "joint_friction",
+        JointFriction(tau_c, tau_s, f.stribeck_velocity, f.smoothing_velocity),
     )
-    return {"perturbation": pert, "perturbation_scale": scale}
+    builder.Connect(refs.v, friction.GetInputPort("v"))
+    builder.Connect(
+        friction.GetOutputPort("tau_friction"), plant.get_applied_generalized_force_input_port()
+    )
+    return {"joint_friction": friction}
 
 
 def perturbation_site(cell: CellHandles, site: str):
@@ -421,7 +478,7 @@ def perturbation_site(cell: CellHandles, site: str):
     plant = cell.plant
     if site == "arm":
         body = cell.ft_weld.parent_body()
-    elif site == "head":
+    elif site == "head":  # also the tow's pull (scenario.tow_tension.site)
         body = plant.GetBodyByName("afp_head", cell.head)
     else:  # validate_config names the field first
         raise AfpInputError(f"scenario.perturbation.site = {site!r}; use 'arm' or 'head'")

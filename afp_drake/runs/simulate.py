@@ -99,16 +99,38 @@ def collect_log(handles: AfpHandles, context) -> dict[str, np.ndarray]:
     return rebuild(log, handles, context)
 
 
+def as_placed_course(
+    handles: AfpHandles, p_desired_W: np.ndarray, normal_W: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The desired contact points and normals on the part as placed in the plant.
+
+    The reference is planned on the part's nominal pose X_WP; with `cell.part.pose_error`
+    the plant holds it at X_WPa. What is laid is judged against the course on the real
+    part: each point moved by X_WPa · X_WP⁻¹ (a rigid motion of the part), each normal
+    rotated with it. Without a pose error the reference itself is returned."""
+    cell = handles.cell
+    if cell.X_WP_nominal is None or handles.config.cell.part.pose_error.is_zero():
+        return p_desired_W, normal_W
+    X = cell.X_WP.multiply(cell.X_WP_nominal.inverse())
+    R = X.rotation().matrix()
+    return p_desired_W @ R.T + X.translation(), normal_W @ R.T
+
+
 def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
     frame = log["task_frame"]
     nn_flags = np.zeros(len(log["t"]))
     for name in ("nn_position_diverged", "nn_force_diverged"):
         if name in log:
             nn_flags = np.maximum(nn_flags, log[name].max(axis=1))
+    p_desired, normal = as_placed_course(
+        handles,
+        frame[:, TASK_FRAME_SLICES["p_WC_desired"]],
+        frame[:, TASK_FRAME_SLICES["normal_W"]],
+    )
     signals = RunSignals(
         t=log["t"],
         p_contact=log["p_contact_W"],
-        p_desired=frame[:, TASK_FRAME_SLICES["p_WC_desired"]],
+        p_desired=p_desired,
         on_course=on_course(frame[:, TASK_FRAME_SLICES["phase"]][:, 0]),
         in_contact=log["contact_area"][:, 0] > 0.0,  # physical contact, not the detector
         # docs/design.md §2: force metrics from the force the part feels; the F/T reading beside it.
@@ -116,7 +138,7 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
         f_sensor=log["normal_force"][:, 0],
         f_desired=handles.config.controller.f_d,
         tool_axis=log["z_WC"],
-        normal=frame[:, TASK_FRAME_SLICES["normal_W"]],
+        normal=normal,
         saturated=log["saturated_joints"][:, 0],
         nn_diverged=nn_flags > 0.5,
         course_index=frame[:, TASK_FRAME_SLICES["course_index"]][:, 0],
