@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow lint format bench reproduce notebook mutate clean
+.PHONY: demo test test-slow lint format bench reproduce robustness notebook mutate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -47,6 +47,11 @@ notebook: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/afp-drake reproduce --out results/reproduce --jobs 2
+
+# The robustness study (README "Robustness"): 11 cases x 4 controllers on Dask, ~25 min.
+robustness: $(STAMP)
+	$(BIN)/afp-drake robustness --scenario II --test 3 \
+		--controllers pid,pid-tuned,pid-nn,pid-nn-lyapunov --out results/robustness --workers 2
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .ruff_cache cache

@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "afp_drake.runs.reproduce",
     "afp_drake.runs.claims",
     "afp_drake.runs.sweep",
+    "afp_drake.runs.robustness",
     "afp_drake.runs.press",
     "afp_drake.runs.graph",
 )

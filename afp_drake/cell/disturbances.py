@@ -59,6 +59,10 @@ class JointFrictionConfig:
         return bool(self.coulomb) and any(c > 0 for c in self.coulomb)
 
     def validate(self, prefix: str = "cell.joint_friction") -> None:
+        for name in ("stribeck_velocity", "smoothing_velocity"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 1e-4 <= v <= 10.0):
+                raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [1e-4, 10] rad/s")
         if not self.coulomb:
             if self.static:
                 raise AfpInputError(f"{prefix}.static is set but {prefix}.coulomb is empty")
@@ -71,10 +75,6 @@ class JointFrictionConfig:
                     f"{prefix}.static = {self.static} must be ≥ coulomb = {self.coulomb} "
                     "joint by joint (breakaway friction is at least the sliding friction)"
                 )
-        for name in ("stribeck_velocity", "smoothing_velocity"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and 1e-4 <= v <= 10.0):
-                raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [1e-4, 10] rad/s")
 
 
 @dataclass

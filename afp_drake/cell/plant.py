@@ -55,7 +55,13 @@ from afp_drake import MODELS_DIR, PROJECT_ROOT
 from afp_drake.cell.disturbances import JointFrictionConfig, PayloadConfig
 from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError
-from afp_drake.paths.mesh_io import PartMesh, decimated, load_part_mesh, obj_for_drake
+from afp_drake.paths.mesh_io import (
+    PartMesh,
+    decimated,
+    layer_vtk_for_drake,
+    load_part_mesh,
+    obj_for_drake,
+)
 
 ARM_URDF = MODELS_DIR / "lwa4p.urdf"
 HEAD_URDF = MODELS_DIR / "afp_head.urdf"
@@ -128,10 +134,13 @@ class PartConfig:
     name: str = "part"  # the part's model instance name
     #: The part as placed in the plant against `placement` (the planning's pose).
     pose_error: PartPoseError = field(default_factory=PartPoseError)
-    #: Pa. 0 (default): a rigid part. > 0: the part gives, a compliant-hydroelastic body
-    #: of this modulus (a layup on a soft core): Drake gives a compliant surface mesh its
-    #: convex hull's tetrahedral mesh, pressure E·(depth / the hull's inner depth).
+    #: Pa. 0 (default): a rigid part. > 0: the part gives (a layup on a soft core): its
+    #: layup side (faces looking up, +z_P) is a compliant-hydroelastic layer of this
+    #: modulus and `compliant_layer_thickness` under the surface (mesh_io.layer_vtk_for_drake;
+    #: Drake's compliant hydroelastic Mesh needs a volume mesh, and a surface mesh would be
+    #: replaced by its convex hull, 0.2-0.3 mm off the bundled blade's courses).
     hydroelastic_modulus: float = 0.0
+    compliant_layer_thickness: float = 0.010  # m, the compliant layer's depth
 
 
 @dataclass
@@ -234,6 +243,11 @@ def validate_cell_config(config: CellConfig) -> None:
     if not (np.isfinite(modulus) and (modulus == 0.0 or 1e4 <= modulus <= 1e11)):
         raise AfpInputError(
             f"cell.part.hydroelastic_modulus = {modulus!r} must be 0 (rigid) or in [1e4, 1e11] Pa"
+        )
+    t = config.part.compliant_layer_thickness
+    if not (np.isfinite(t) and 0.001 <= t <= 0.05):
+        raise AfpInputError(
+            f"cell.part.compliant_layer_thickness = {t!r} must be in [0.001, 0.05] m"
         )
     config.joint_friction.validate()
     config.payload.validate()
@@ -421,7 +435,9 @@ def add_rigid_part(
     props = ProximityProperties()
     if part.hydroelastic_modulus > 0:
         AddCompliantHydroelasticProperties(
-            resolution_hint=0.01, hydroelastic_modulus=part.hydroelastic_modulus, properties=props
+            resolution_hint=part.compliant_layer_thickness,
+            hydroelastic_modulus=part.hydroelastic_modulus,
+            properties=props,
         )
     else:
         AddRigidHydroelasticProperties(properties=props)
@@ -431,7 +447,20 @@ def add_rigid_part(
         properties=props,
     )
     shape = Mesh(str(obj))
-    plant.RegisterCollisionGeometry(body, RigidTransform(), shape, f"{part.name}_collision", props)
+    collision = shape
+    if part.hydroelastic_modulus > 0:
+        # A part that gives: its layup side as a compliant layer (a tetrahedral volume mesh
+        # under the surface), which replaces the rigid surface in contact.
+        collision = Mesh(
+            str(
+                layer_vtk_for_drake(
+                    decimated(part_mesh, part.collision_faces), part.compliant_layer_thickness
+                )
+            )
+        )
+    plant.RegisterCollisionGeometry(
+        body, RigidTransform(), collision, f"{part.name}_collision", props
+    )
     plant.RegisterVisualGeometry(
         body, RigidTransform(), shape, f"{part.name}_visual", np.array([0.86, 0.84, 0.78, 1.0])
     )

@@ -455,3 +455,76 @@ def write_binary_stl(
         f.write(struct.pack("<I", len(records)))
         f.write(records.tobytes())
     return path
+
+
+def layer_vtk_for_drake(
+    part: PartMesh,
+    thickness: float,
+    min_cos_z: float = 0.3,
+    cache_dir: str | Path | None = None,
+) -> Path:
+    """A tetrahedral layer of `thickness` (m) under the part's faces that look up (outward
+    normal · z_P ≥ min_cos_z: the layup side), as a VTK volume mesh for Drake's compliant
+    hydroelastic geometry; returns its path (a hash of the input names it).
+
+    Every face is extruded along the vertex normals into the part: two prism layers
+    (surface → depth t/2 → depth t), three tetrahedra each, split by the global vertex
+    order so that neighbouring prisms share their faces. The outer face is the part's own
+    surface; the middle vertices are the layer's interior, where Drake's pressure field
+    (E times the distance to the boundary over its largest value) reaches E.
+    """
+    from afp_drake import PROJECT_ROOT
+
+    mesh = part.mesh
+    up = np.flatnonzero(mesh.face_normals[:, 2] >= min_cos_z)
+    if not len(up):
+        raise AfpInputError(f"{part.path.name}: no face looks up (+z); no layer to make compliant")
+    faces = mesh.faces[up]
+    used, inverse = np.unique(faces.ravel(), return_inverse=True)
+    faces = inverse.reshape(-1, 3)
+    vertices = mesh.vertices[used]
+    normals = np.zeros_like(vertices)
+    np.add.at(
+        normals, faces.ravel(), np.repeat(mesh.face_normals[up] * mesh.area_faces[up, None], 3, 0)
+    )
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    n = len(vertices)
+    points = np.vstack(
+        [vertices, vertices - 0.5 * thickness * normals, vertices - thickness * normals]
+    )
+    tets = []
+    f = np.sort(faces, axis=1)
+    for layer in (0, 1):
+        a, b, c = (f[:, k] + layer * n for k in range(3))
+        A, B, C = a + n, b + n, c + n
+        tets += [np.stack(t, axis=1) for t in ((a, b, c, C), (a, b, B, C), (a, A, B, C))]
+    tets = np.vstack(tets)
+    p = points[tets]
+    volume = np.einsum(
+        "ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]
+    )
+    flip = volume < 0
+    tets[flip, 0], tets[flip, 1] = tets[flip, 1].copy(), tets[flip, 0].copy()
+    cache = Path(cache_dir) if cache_dir is not None else PROJECT_ROOT / "cache" / "meshes"
+    cache.mkdir(parents=True, exist_ok=True)
+    digest = hashlib.sha1(
+        points.tobytes() + tets.astype(np.int64).tobytes() + repr(thickness).encode()
+    ).hexdigest()[:16]
+    out = cache / f"{part.path.stem}-layer-{digest}.vtk"
+    if not out.exists():
+        lines = [
+            "# vtk DataFile Version 3.0",
+            "compliant layer",
+            "ASCII",
+            "DATASET UNSTRUCTURED_GRID",
+        ]
+        lines.append(f"POINTS {len(points)} double")
+        lines += [f"{x:.9g} {y:.9g} {z:.9g}" for x, y, z in points]
+        lines.append(f"CELLS {len(tets)} {5 * len(tets)}")
+        lines += [f"4 {i} {j} {k} {m}" for i, j, k, m in tets]
+        lines.append(f"CELL_TYPES {len(tets)}")
+        lines += ["10"] * len(tets)
+        tmp = out.with_suffix(f".vtk.{os.getpid()}.tmp")
+        tmp.write_text("\n".join(lines) + "\n")
+        tmp.replace(out)
+    return out

@@ -35,13 +35,15 @@ from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCAL
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.trajectory import TrajectoryConfig
 
-CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn")
+CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn", "pid-nn-lyapunov")
 #: What each controller preset is (`--help`, the README, the run summary).
 CONTROLLER_HELP = {
     "pid": "PID/PI, the paper's joint PID gains",
     "pid-nn": "PID/PI + NN compensators, the paper's joint PID gains",
     "pid-tuned": "PID/PI, tuned joint gains (K_p twice the paper's, K_i 5), no NN",
     "pid-tuned-nn": "PID/PI + NN compensators on the tuned joint gains",
+    "pid-nn-lyapunov": "PID/PI + NN compensators learning by Theorem 1's Lyapunov law (tuned "
+    "constants), the paper's joint PID gains",
 }
 #: The tuned PID/PI baseline (README "A tuned PID/PI baseline"): the sweep
 #: `afp-drake sweep --scenario II --test 3 --controller pid --grid controller.pid.ki=0.5,5,50
@@ -51,9 +53,22 @@ CONTROLLER_HELP = {
 TUNED_PID_GAINS = {"kp": [140.0, 140.0, 80.0, 80.0, 80.0, 80.0], "ki": [5.0] * 6}
 
 
+#: The Lyapunov law's constants of `pid-nn-lyapunov` per net (NnConfig fields, one value
+#: for every channel), README "The Lyapunov rule, tuned": two sweeps on Scenario II Test 3
+#: (|s| clipped at Λ·error_clip). Without leakage the force net's weights grow through the
+#: pass (‖W‖ 17-36) and, unclipped, the law tripped the divergence guard (‖W‖ 198); with
+#: κ = 1 in both nets no weight grows. Then, as for pid-tuned, the best path with the
+#: contact force within 5 % of f_d: K_W 20 (K_W 5: 0.7 mm, 1.2 %; 50: 0.12 mm, 4.6 %),
+#: K_V 1. The force net keeps its initial weights (its leakage outweighs its learning).
+LYAPUNOV_NN = {
+    "nn_position": {"sliding_gain": 5.0, "gain_output": 20.0, "gain_hidden": 1.0, "leakage": 1.0},
+    "nn_force": {"sliding_gain": 5.0, "gain_output": 5.0, "gain_hidden": 1.0, "leakage": 1.0},
+}
+
+
 def uses_nn(controller: str) -> bool:
     """Whether a controller preset has the two NN compensators."""
-    return controller.endswith("-nn")
+    return controller.endswith("-nn") or controller.endswith("-nn-lyapunov")
 
 
 SCENARIOS = ("I", "II")
@@ -173,7 +188,8 @@ class NnConfig:
 class ControllerConfig:
     """The hybrid controller: PID (+ NN) on joints, PI (+ NN) on force, mixed by S."""
 
-    #: "pid", "pid-nn", "pid-tuned" or "pid-tuned-nn" (CONTROLLER_HELP); names the preset
+    #: "pid", "pid-nn", "pid-tuned", "pid-tuned-nn" or "pid-nn-lyapunov" (CONTROLLER_HELP);
+    #: names the preset
     type: str = "pid-nn"
     f_d: float = 10.0  # N, desired normal force
     selection_mode: str = "task"  # "task" or "joint" (paper-literal)
@@ -307,6 +323,12 @@ def preset(
     if controller.startswith("pid-tuned"):
         config.controller.pid.kp = list(TUNED_PID_GAINS["kp"])
         config.controller.pid.ki = list(TUNED_PID_GAINS["ki"])
+    if controller == "pid-nn-lyapunov":
+        for label, constants in LYAPUNOV_NN.items():
+            nn = getattr(config.controller, label)
+            nn.update_rule = "lyapunov"
+            for name, value in constants.items():
+                setattr(nn, name, [float(value)] * len(nn.output_gain))
     s = config.scenario
     s.name = scenario
     s.initial_offset = list(PAPER_INITIAL_OFFSET[scenario])

@@ -44,15 +44,9 @@ VARIANTS = {
         "pid-nn",
         {"trajectory.touchdown_standoff": 0.0, "scenario.courses": ["T1"]},
     ),
-    # Theorem 1's update law (docs/design.md §3.7) in both nets, the rest as pid-nn.
-    "pid-nn-lyapunov": (
-        "pid-nn",
-        {
-            "controller.nn_position.update_rule": "lyapunov",
-            "controller.nn_force.update_rule": "lyapunov",
-        },
-    ),
 }
+# Theorem 1's update law (docs/design.md §3.7) in both nets, the rest as pid-nn, is the
+# controller preset `pid-nn-lyapunov` (its tuned constants: config.LYAPUNOV_NN).
 
 #: (scenario, test, controller or variant) of every run, in table order.
 RUNS = tuple(

@@ -198,24 +198,8 @@ def sweep(
         base = _with_duration(base, duration)
     points = make_points(base, grid, random, seed)
     out = Path(out)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    summaries: dict[str, dict] = {}
-    todo = []
-    for point in points:
-        done = _finished(out / "runs" / point.run_id, point.config_yaml, keep_logs)
-        if done is not None:
-            summaries[point.run_id] = done
-        elif point.run_id not in {p.run_id for p in todo}:
-            todo.append(point)
-    if progress:
-        print(
-            f"sweep: {len(points)} points, {len(points) - len(todo)} already done, "
-            f"{len(todo)} to run",
-            file=sys.stderr,
-        )
-    if todo:
-        summaries |= _run_on_dask(todo, out, workers, scheduler, keep_logs, progress)
-    result = SweepResult(keys=list(grid), out_dir=out, ran=len(todo))
+    summaries, ran = run_points(points, out, workers, scheduler, keep_logs, progress)
+    result = SweepResult(keys=list(grid), out_dir=out, ran=ran)
     for point in points:
         summary = summaries[point.run_id]
         row = {**{k: _cell(v) for k, v in point.values.items()}, "run": point.run_id}
@@ -230,13 +214,47 @@ def sweep(
     return result
 
 
+def run_points(
+    points: list[SweepPoint],
+    out: Path,
+    workers: int = 2,
+    scheduler: str | None = None,
+    keep_logs: bool = False,
+    progress: bool = True,
+    name: str = "sweep",
+) -> tuple[dict[str, dict], int]:
+    """Runs every point not already complete in `out/runs/<run_id>/` on Dask (resumed
+    points are read back; a failing point is recorded with its error). Returns
+    ({run_id: summary}, the number of points run now)."""
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    summaries: dict[str, dict] = {}
+    todo = []
+    for point in points:
+        done = _finished(out / "runs" / point.run_id, point.config_yaml, keep_logs)
+        if done is not None:
+            summaries[point.run_id] = done
+        elif point.run_id not in {p.run_id for p in todo}:
+            todo.append(point)
+    if progress:
+        print(
+            f"{name}: {len(points)} points, {len(points) - len(todo)} already done, "
+            f"{len(todo)} to run",
+            file=sys.stderr,
+        )
+    if todo:
+        summaries |= _run_on_dask(todo, out, workers, scheduler, keep_logs, progress, name)
+    return summaries, len(todo)
+
+
 def _with_duration(config: SimulationConfig, duration: float) -> SimulationConfig:
     from afp_drake.runs.resolve import with_values
 
     return with_values(config, {"scenario.duration": float(duration)}, "--duration")
 
 
-def _run_on_dask(todo, out: Path, workers: int, scheduler, keep_logs: bool, progress: bool):
+def _run_on_dask(
+    todo, out: Path, workers: int, scheduler, keep_logs: bool, progress: bool, name="sweep"
+):
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -272,7 +290,7 @@ def _run_on_dask(todo, out: Path, workers: int, scheduler, keep_logs: bool, prog
                 left = elapsed / k * (len(todo) - k)
                 status = "failed: " + summary["error"] if summary.get("error") else "done"
                 print(
-                    f"sweep: {k}/{len(todo)} {_label(point.values)} {status} "
+                    f"{name}: {k}/{len(todo)} {_label(point.values)} {status} "
                     f"(elapsed {elapsed:.0f} s, about {left:.0f} s left)",
                     file=sys.stderr,
                 )
