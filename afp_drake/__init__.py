@@ -40,6 +40,7 @@ _PUBLIC = {
     "AfpSimulation": "afp_drake.runs.simulate",
     "plan_courses": "afp_drake.paths.toolpaths",
     "sweep": "afp_drake.runs.sweep",
+    "robustness": "afp_drake.runs.robustness",
     "resolve_config": "afp_drake.runs.resolve",
     "AfpInputError": "afp_drake.errors",
 }

@@ -178,10 +178,10 @@ class NnConfig:
     #: e-modification leakage κ (dimensionless; 0 is the paper's law). Empty: the block's
     #: defaults (Λ 5, K_W 5, K_V 1, κ 0). The preset `pid-nn-lyapunov` sets tuned values
     #: (LYAPUNOV_NN).
-    sliding_gain: list[float] = field(default_factory=list)
-    gain_output: list[float] = field(default_factory=list)
-    gain_hidden: list[float] = field(default_factory=list)
-    leakage: list[float] = field(default_factory=list)
+    sliding_gain: list[float] = field(default_factory=list)  # Λ, 1/s ("lyapunov")
+    gain_output: list[float] = field(default_factory=list)  # K_W, 1/s per unit of s
+    gain_hidden: list[float] = field(default_factory=list)  # K_V, 1/s per unit of s
+    leakage: list[float] = field(default_factory=list)  # κ, e-modification (0: paper's)
 
 
 @dataclass

@@ -97,6 +97,10 @@ CASES: dict[str, tuple[str, dict]] = {
     ),
 }
 
+#: Simulated seconds of each run of the standard study: the approach (first contact at
+#: 2.6 s) and the course's first 7.4 s, 28 % of Test 3's 29 s pass: the 44 runs fit in
+#: 30 min with 2 workers on this 2-core machine (README). `--duration 0` runs whole passes.
+STUDY_DURATION_S = 10.0
 #: The controllers of the study by default.
 DEFAULT_CONTROLLERS = ("pid", "pid-tuned", "pid-nn", "pid-nn-lyapunov")
 #: The metrics of the table: (summary field, header, scale, unit, has a ratio).
@@ -306,7 +310,13 @@ def write_figure(rows: list[dict], path: Path, title: str) -> None:
     ):
         for k, controller in enumerate(controllers):
             values = [_number(by.get((c, controller), {}).get(f"{key}_ratio", "")) for c in cases]
-            ax.bar(x + (k - (len(controllers) - 1) / 2) * width, values, width, label=controller)
+            at = x + (k - (len(controllers) - 1) / 2) * width
+            ax.bar(at, values, width, label=controller)
+            for xi, v in zip(at, values, strict=True):  # a run without a contact phase
+                if not np.isfinite(v):
+                    ax.text(
+                        xi, 1.0, "no contact", rotation=90, ha="center", va="bottom", fontsize=7
+                    )
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhline(BAR_RATIO, color="k", lw=0.8, ls="--")
         ax.set_yscale("log")
@@ -327,7 +337,7 @@ def robustness(
     controllers=DEFAULT_CONTROLLERS,
     cases=None,
     sets=(),
-    duration: float | None = None,
+    duration: float | None = STUDY_DURATION_S,
     workers: int = 2,
     scheduler: str | None = None,
     progress: bool = True,
@@ -350,9 +360,12 @@ def robustness(
     write_csv(rows, out / "robustness.csv")
     c = points[0].config.scenario
     label = preset_label(c.name, c.test, "").rstrip(", ")
+    length = (
+        f"{c.duration:g} s simulated each" if c.duration > 0 else "the approach and one pass each"
+    )
     header = (
-        f"# Robustness study: {label}\n\n{len(points)} runs ({ran} run now), "
-        f"{wall / 60:.1f} min wall. Each value, in brackets its ratio to the same "
+        f"# Robustness study: {label}\n\n{len(points)} runs ({length}; {ran} run now, "
+        f"{wall / 60:.1f} min wall). Each value, in brackets its ratio to the same "
         "controller's nominal run."
     )
     if sets:
@@ -411,7 +424,12 @@ def register_cli(subparsers) -> None:
         help=f"comma-separated cases of the standard set (default: all: {', '.join(CASES)})",
     )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override every run")
-    p.add_argument("--duration", type=float, default=None, help="simulated s per run")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=STUDY_DURATION_S,
+        help="simulated s per run (0: the approach and one whole pass)",
+    )
     p.add_argument("--out", required=True, help="the study's folder")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler, tcp://HOST:PORT")
