@@ -176,9 +176,18 @@ def test_learning_is_gated_and_can_be_frozen(n, learning_enabled, frozen):
 
 
 @pytest.mark.parametrize("n", [1, 2])
-def test_lyapunov_update_is_theorem_1_discretised(n):
+@pytest.mark.parametrize("error_clip", [np.inf, 0.05])
+def test_lyapunov_update_is_theorem_1_discretised(n, error_clip):
+    """With an error clip, |s| is clipped at Λ·error_clip (here s = 10.56 /s, the clip
+    4 · 0.05 = 0.2 /s binds); without one, the law as written."""
     dut = make(
-        n, update_rule="lyapunov", sliding_gain=4.0, gain_output=6.0, gain_hidden=2.0, leakage=0.05
+        n,
+        update_rule="lyapunov",
+        sliding_gain=4.0,
+        gain_output=6.0,
+        gain_hidden=2.0,
+        leakage=0.05,
+        error_clip=error_clip,
     )
     h = Harness(dut)
     weights = random_weights(n, seed=3)
@@ -207,6 +216,7 @@ def test_lyapunov_update_is_theorem_1_discretised(n):
     hidden, _, _ = nn.forward(weights, x_aug, np.full(n, 2.5), "bipolar")
     e, e_prev = 0.25 - 0.11, 0.2 - 0.1
     s = np.full(n, (e - e_prev) / TIME_STEP + 4.0 * e)  # s = ė + Λe
+    s = np.minimum(s, 4.0 * error_clip)
     expected = weights + nn.lyapunov_increment(
         weights,
         x_aug,
