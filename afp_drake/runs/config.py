@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
+from afp_drake.cell.disturbances import TowTensionConfig
 from afp_drake.cell.ft_sensor import FtSensorConfig
 from afp_drake.cell.plant import (
     PROJECT_ROOT,
@@ -36,13 +37,15 @@ from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCAL
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.trajectory import TrajectoryConfig
 
-CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn")
+CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn", "pid-nn-lyapunov")
 #: What each controller preset is (`--help`, the README, the run summary).
 CONTROLLER_HELP = {
     "pid": "PID/PI, the paper's joint PID gains",
     "pid-nn": "PID/PI + NN compensators, the paper's joint PID gains",
     "pid-tuned": "PID/PI, tuned joint gains (K_p twice the paper's, K_i 5), no NN",
     "pid-tuned-nn": "PID/PI + NN compensators on the tuned joint gains",
+    "pid-nn-lyapunov": "PID/PI + NN compensators learning by Theorem 1's Lyapunov law (tuned "
+    "constants), the paper's joint PID gains",
 }
 #: The tuned PID/PI baseline (README "A tuned PID/PI baseline"): the sweep
 #: `afp-drake sweep --scenario II --test 3 --controller pid --grid controller.pid.ki=0.5,5,50
@@ -52,9 +55,22 @@ CONTROLLER_HELP = {
 TUNED_PID_GAINS = {"kp": [140.0, 140.0, 80.0, 80.0, 80.0, 80.0], "ki": [5.0] * 6}
 
 
+#: The Lyapunov law's constants of `pid-nn-lyapunov` per net (NnConfig fields, one value
+#: for every channel), README "The Lyapunov rule, tuned": two sweeps on Scenario II Test 3
+#: (|s| clipped at Λ·error_clip). Without leakage the force net's weights grow through the
+#: pass (‖W‖ 17-36) and, unclipped, the law tripped the divergence guard (‖W‖ 198); with
+#: κ = 1 in both nets no weight grows. Then, as for pid-tuned, the best path with the
+#: contact force within 5 % of f_d: K_W 20 (K_W 5: 0.7 mm, 1.2 %; 50: 0.12 mm, 4.6 %),
+#: K_V 1. The force net keeps its initial weights (its leakage outweighs its learning).
+LYAPUNOV_NN = {
+    "nn_position": {"sliding_gain": 5.0, "gain_output": 20.0, "gain_hidden": 1.0, "leakage": 1.0},
+    "nn_force": {"sliding_gain": 5.0, "gain_output": 5.0, "gain_hidden": 1.0, "leakage": 1.0},
+}
+
+
 def uses_nn(controller: str) -> bool:
     """Whether a controller preset has the two NN compensators."""
-    return controller.endswith("-nn")
+    return controller.endswith("-nn") or controller.endswith("-nn-lyapunov")
 
 
 SCENARIOS = ("I", "II")
@@ -168,13 +184,23 @@ class NnConfig:
     #: |e| the learning step uses is clipped here (units of e; [] means no clip: the
     #: paper's law). See BackpropCompensator.
     error_clip: list[float] = field(default_factory=lambda: [0.01] * 6)
+    #: update_rule "lyapunov" only (Theorem 1, docs/design.md §3.7), per channel: Λ of the
+    #: sliding error s = ė + Λe (1/s), K_W and K_V (1/s per unit of s) and Lewis's
+    #: e-modification leakage κ (dimensionless; 0 is the paper's law). Empty: the block's
+    #: defaults (Λ 5, K_W 5, K_V 1, κ 0). The preset `pid-nn-lyapunov` sets tuned values
+    #: (LYAPUNOV_NN).
+    sliding_gain: list[float] = field(default_factory=list)  # Λ, 1/s ("lyapunov")
+    gain_output: list[float] = field(default_factory=list)  # K_W, 1/s per unit of s
+    gain_hidden: list[float] = field(default_factory=list)  # K_V, 1/s per unit of s
+    leakage: list[float] = field(default_factory=list)  # κ, e-modification (0: paper's)
 
 
 @dataclass
 class ControllerConfig:
     """The hybrid controller: PID (+ NN) on joints, PI (+ NN) on force, mixed by S."""
 
-    #: "pid", "pid-nn", "pid-tuned" or "pid-tuned-nn" (CONTROLLER_HELP); names the preset
+    #: "pid", "pid-nn", "pid-tuned", "pid-tuned-nn" or "pid-nn-lyapunov" (CONTROLLER_HELP);
+    #: names the preset
     type: str = "pid-nn"
     f_d: float = 10.0  # N, desired normal force
     selection_mode: str = "task"  # "task" or "joint" (paper-literal)
@@ -291,6 +317,8 @@ class ScenarioConfig:
     perturbation: PerturbationConfig = field(
         default_factory=lambda: PerturbationConfig(amplitude=TEST_AMPLITUDE_N[DEFAULT_TEST])
     )
+    #: The tow's pull on the head along the course (off: tension and amplitude 0).
+    tow_tension: TowTensionConfig = field(default_factory=TowTensionConfig)
 
 
 @dataclass
@@ -342,6 +370,12 @@ def preset(
     if controller.startswith("pid-tuned"):
         config.controller.pid.kp = list(TUNED_PID_GAINS["kp"])
         config.controller.pid.ki = list(TUNED_PID_GAINS["ki"])
+    if controller == "pid-nn-lyapunov":
+        for label, constants in LYAPUNOV_NN.items():
+            nn = getattr(config.controller, label)
+            nn.update_rule = "lyapunov"
+            for name, value in constants.items():
+                setattr(nn, name, [float(value)] * len(nn.output_gain))
     s = config.scenario
     s.name = scenario
     s.initial_offset = list(PAPER_INITIAL_OFFSET.get(scenario, PAPER_INITIAL_OFFSET["I"]))
@@ -487,6 +521,7 @@ def validate_config(config: SimulationConfig) -> None:
         )
     if not (np.isfinite(p.amplitude) and p.amplitude >= 0):
         raise AfpInputError(f"scenario.perturbation.amplitude = {p.amplitude!r} must be ≥ 0 N")
+    s.tow_tension.validate()
 
     if c.type not in CONTROLLERS:
         raise AfpInputError(f"controller.type = {c.type!r}; use one of {', '.join(CONTROLLERS)}")
@@ -522,6 +557,9 @@ def validate_config(config: SimulationConfig) -> None:
             raise AfpInputError(
                 f"controller.{label}.update_rule = {nn.update_rule!r}; use 'backprop' or 'lyapunov'"
             )
+        for name in ("sliding_gain", "gain_output", "gain_hidden", "leakage"):
+            if getattr(nn, name):
+                _vector(f"controller.{label}.{name}", getattr(nn, name), n, nonnegative=True)
     if int(c.contact_dwell) != c.contact_dwell or c.contact_dwell < 1:
         raise AfpInputError(
             f"controller.contact_dwell = {c.contact_dwell!r} must be an integer ≥ 1"
