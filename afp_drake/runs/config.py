@@ -462,6 +462,25 @@ def _vector(name: str, value, n: int | None = None, nonnegative=False, positive=
     return a
 
 
+def _validate_courses_and_part(config: SimulationConfig) -> None:
+    """scenario.courses, and the fields of a part's run (its tool paths, the placement)."""
+    s = config.scenario
+    validate_course_names(
+        s, Path(config.cell.part.stl) in (Path(BLADE_STL_REL), PROJECT_ROOT / BLADE_STL_REL)
+    )
+    if s.name == PART_SCENARIO:
+        try:
+            s.toolpaths.params().validate()
+        except AfpInputError as e:
+            raise AfpInputError(f"scenario.toolpaths.{e}") from None
+    if s.name != PART_SCENARIO and config.cell.part.placement.auto:
+        raise AfpInputError(
+            "cell.part.placement.auto = true: the paper's scenarios keep the bundled blade's "
+            "placement; a searched placement is for a part's run (scenario.name: part, or "
+            "afp-drake simulate --part PART.stl)"
+        )
+
+
 def validate_config(config: SimulationConfig) -> None:
     """Checks every field; raises one AfpInputError naming the first bad one."""
     s, c = config.scenario, config.controller
@@ -474,21 +493,7 @@ def validate_config(config: SimulationConfig) -> None:
         raise AfpInputError(
             f"scenario.test = {s.test!r}: {which} one test (1); tests 2 and 3 are Scenario II's"
         )
-    validate_course_names(
-        s, Path(config.cell.part.stl) in (Path(BLADE_STL_REL), PROJECT_ROOT / BLADE_STL_REL)
-    )
-    t = s.toolpaths
-    if s.name == PART_SCENARIO:
-        try:
-            t.params().validate()
-        except AfpInputError as e:
-            raise AfpInputError(f"scenario.toolpaths.{e}") from None
-    if s.name != PART_SCENARIO and config.cell.part.placement.auto:
-        raise AfpInputError(
-            "cell.part.placement.auto = true: the paper's scenarios keep the bundled blade's "
-            "placement; a searched placement is for a part's run (scenario.name: part, or "
-            "afp-drake simulate --part PART.stl)"
-        )
+    _validate_courses_and_part(config)
     _vector("scenario.initial_offset", s.initial_offset, 3)
     if s.initial_position:
         _vector("scenario.initial_position", s.initial_position, 3)
