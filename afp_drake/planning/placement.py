@@ -59,6 +59,12 @@ GOOD_MARGIN_RAD, GOOD_CLEARANCE_M = 0.5, 0.036
 YAWS_DEG = (0.0, 90.0, 180.0, 270.0)
 DISTANCES_M = (0.30, 0.375, 0.45)
 HEIGHTS_M = (0.10, 0.18, 0.26)
+#: Where the controller's gains were tuned: the bundled blade's courses' centre and top
+#: (its placement (0.35, 0, 0.18) m, top of the suction skin 0.19 m). Among candidates as
+#: good by reach, margin and clearance, the one nearest it is kept: the arm then works
+#: where the defaults were measured (a concave mould's force RMSE on one course: 5.37 %
+#: kept at (0.45, 0, 0.26) m by dexterity alone, 4.94 % at (0.375, 0, 0.18) m).
+HOME_M = (0.35, 0.0, 0.19)
 #: Courses the coarse pass of the search follows (evenly picked among the chosen ones).
 COARSE_COURSES = 11
 #: The robot's base column the part must stay out of: radius about z_W (m) below a height.
@@ -388,12 +394,22 @@ def _quality(margin: float, clearance: float) -> float:
     return min(margin / GOOD_MARGIN_RAD, clearance / GOOD_CLEARANCE_M, 1.0)
 
 
-def _key(n_ok: int, margin: float, clearance: float, dexterity: float) -> tuple:
+def _key(n_ok: int, margin: float, clearance: float, dexterity: float, home_m: float) -> tuple:
     """A candidate's rank: courses laid, then joint margin and clearance (in steps of a
-    tenth of the comfortable values: closer is a tie), then dexterity."""
+    tenth of the comfortable values: closer is a tie), then nearness to HOME_M (to the
+    millimetre), then dexterity."""
     if n_ok == 0:
-        return (0, 0.0, 0.0)
-    return (n_ok, round(_quality(margin, clearance), 1), dexterity)
+        return (0, 0.0, 0.0, 0.0)
+    return (n_ok, round(_quality(margin, clearance), 1), -round(home_m, 3), dexterity)
+
+
+def _home_distance(placement: PartPlacement, courses_P: list[CoursePath]) -> float:
+    """How far (m) the courses' centre, as `candidate_placements` puts it, is from HOME_M."""
+    pts = np.concatenate([c.points_W for c in courses_P])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre_P = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+    centre_W = placement.X_WP().multiply(centre_P)
+    return float(np.linalg.norm(centre_W - np.asarray(HOME_M)))
 
 
 def _exact(ik: FastIk, X: RigidTransform, seed: np.ndarray):
@@ -582,7 +598,7 @@ def choose_placement(
         n_ok, m, c, d, _ = _score(
             ik, _in_world(few, X_WP), tree, X_WP.inverse(), step, margin, False, lift=0.0
         )
-        coarse.append((_key(n_ok, m, c, d), placement))
+        coarse.append((_key(n_ok, m, c, d, _home_distance(placement, courses_P)), placement))
     coarse.sort(key=lambda r: r[0], reverse=True)
     best = None
     for _, placement in coarse[:finalists]:
@@ -590,7 +606,7 @@ def choose_placement(
         n_ok, m, c, d, reaches = _score(
             ik, _in_world(courses_P, X_WP), tree, X_WP.inverse(), 0.02, margin, both_yaws=False
         )
-        key = _key(n_ok, m, c, d)
+        key = _key(n_ok, m, c, d, _home_distance(placement, courses_P))
         if best is None or key > best[0]:
             best = (key, placement, m, c, d, reaches)
     key, placement, m, c, d, reaches = best
