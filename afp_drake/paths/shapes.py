@@ -69,6 +69,23 @@ def heightfield_solid(
     return write_binary_stl(path, vertices * _SCALE[units], faces, header="afp_drake shape")
 
 
+def _cylinder(radius, size, sign, thickness, resolution, units, path) -> Path:
+    """A cylinder's outside (sign +1) or inside (−1) with its axis along y, top at z = 0
+    (outside) or its lowest line at z = 0 (inside)."""
+    if size[0] / 2 >= radius:
+        raise AfpInputError(f"size[0] = {size[0]} m must be below the diameter {2 * radius} m")
+    return heightfield_solid(
+        path,
+        lambda x, y: (
+            np.sqrt(radius**2 - x**2) - radius if sign > 0 else radius - np.sqrt(radius**2 - x**2)
+        ),
+        size,
+        thickness,
+        resolution,
+        units,
+    )
+
+
 def cylinder_section(
     path: str | Path,
     radius: float = 0.5,
@@ -78,11 +95,7 @@ def cylinder_section(
     resolution: float = 0.005,
 ) -> Path:
     """A convex cylinder section, axis along y: z = √(R² − x²) − R (top at z = 0)."""
-    if size[0] / 2 >= radius:
-        raise AfpInputError(f"size[0] = {size[0]} m must be below the diameter {2 * radius} m")
-    return heightfield_solid(
-        path, lambda x, y: np.sqrt(radius**2 - x**2) - radius, size, thickness, resolution, units
-    )
+    return _cylinder(radius, size, 1.0, thickness, resolution, units, path)
 
 
 def curved_sheet(
@@ -114,11 +127,7 @@ def trough(
     resolution: float = 0.005,
 ) -> Path:
     """A concave mould, a cylinder's inside with its axis along y: z = R − √(R² − x²)."""
-    if size[0] / 2 >= radius:
-        raise AfpInputError(f"size[0] = {size[0]} m must be below the diameter {2 * radius} m")
-    return heightfield_solid(
-        path, lambda x, y: radius - np.sqrt(radius**2 - x**2), size, thickness, resolution, units
-    )
+    return _cylinder(radius, size, -1.0, thickness, resolution, units, path)
 
 
 def airfoil_section(

@@ -41,8 +41,9 @@ from afp_drake.cell.plant import CellHandles
 from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import PartMesh
-from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN
+from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN, solve_tool_pose
 from afp_drake.planning.reference import CoursePath, tool_rotation
+from afp_drake.planning.trajectory import _Ik
 
 #: Height above a course's ends (m) that is checked too: the planner's transfer clearance
 #: (trajectory.transfer_clearance), where the tool comes down and lifts off.
@@ -132,6 +133,7 @@ class FastIk:
     """Damped-least-squares IK of the contact frame C on the plant's kinematics."""
 
     def __init__(self, cell: CellHandles, margin: float = JOINT_LIMIT_MARGIN):
+        self.cell = cell
         self.plant = cell.plant
         self.frame_C = cell.contact_frame
         self.world = self.plant.world_frame()
@@ -414,8 +416,6 @@ def _home_distance(placement: PartPlacement, courses_P: list[CoursePath]) -> flo
 
 def _exact(ik: FastIk, X: RigidTransform, seed: np.ndarray):
     """Drake's InverseKinematics with the joint limits (margin included) as bounds."""
-    from afp_drake.planning.kinematics import solve_tool_pose
-
     return solve_tool_pose(ik.plant, ik.frame_C, X, seed, 1e-6, 1e-4, ik.margin)
 
 
@@ -429,36 +429,14 @@ def describe_problem(ik: FastIk, problem: CourseProblem, path: CoursePath, seed)
         return f"{problem.reason} ({what})"
     _, nn, tt = path.at(problem.s_m)
     p = np.asarray(problem.p_W)  # the failing point: on the course, or lifted above it
+    planner_ik = _Ik(ik.cell, ik.margin)  # the planner's measure of how far out of reach
     dist = min(
-        _out_of_reach(ik, RigidTransform(tool_rotation(nn, tt, f), p), seed) for f in (False, True)
+        planner_ik.distance_out_of_reach(RigidTransform(tool_rotation(nn, tt, f), p), seed)
+        for f in (False, True)
     )
     if dist > 1e-4:
         return f"out of reach ({dist * 1e3:.1f} mm beyond the arm with the tool along the normal)"
     return "joint limit (reachable only outside the joint limits, margin included)"
-
-
-def _out_of_reach(ik: FastIk, X: RigidTransform, seed) -> float:
-    from pydrake.math import RotationMatrix
-    from pydrake.multibody.inverse_kinematics import InverseKinematics
-    from pydrake.solvers import Solve
-
-    plant = ik.plant
-    prog_ik = InverseKinematics(plant, with_joint_limits=False)
-    q = prog_ik.q()
-    prog = prog_ik.get_mutable_prog()
-    lower, upper = ik.lower + ik.margin, ik.upper - ik.margin
-    prog.AddBoundingBoxConstraint(lower, upper, q)
-    prog_ik.AddOrientationConstraint(
-        ik.frame_C, RotationMatrix(), plant.world_frame(), X.rotation(), 1e-3
-    )
-    prog_ik.AddPositionCost(
-        ik.frame_C, np.zeros(3), plant.world_frame(), X.translation(), np.eye(3)
-    )
-    prog.SetInitialGuess(q, np.clip(seed, lower, upper))
-    result = Solve(prog)
-    plant.SetPositions(ik.context, result.GetSolution(q))
-    p = plant.CalcRelativeTransform(ik.context, plant.world_frame(), ik.frame_C).translation()
-    return float(np.linalg.norm(p - X.translation()))
 
 
 def check_courses(
