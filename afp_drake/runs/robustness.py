@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import hashlib
 import json
 import math
 import time
@@ -156,11 +155,8 @@ def parse_cases(text: str | None) -> list[str]:
 def make_points(scenario, test, controllers, cases, sets=(), duration=None):
     """One sweep point per case and controller: the preset (with --set and --duration),
     then the case's fields."""
-    from pydrake.common.yaml import yaml_dump_typed
-
-    from afp_drake.runs.config import validate_config
     from afp_drake.runs.resolve import resolve_config, with_values
-    from afp_drake.runs.sweep import SweepPoint
+    from afp_drake.runs.sweep import sweep_point
 
     flags = {}
     if duration is not None:
@@ -172,14 +168,8 @@ def make_points(scenario, test, controllers, cases, sets=(), duration=None):
         base = resolve_config(scenario, test, controller, None, flags, sets).config
         for case in cases:
             config = with_values(base, CASES[case][1], f"case {case}")
-            try:
-                validate_config(config)
-            except AfpInputError as e:
-                raise AfpInputError(f"case {case}, {controller}: {e}") from None
-            text = yaml_dump_typed(config)
-            run_id = hashlib.sha256(text.encode()).hexdigest()[:12]
             values = {"case": case, "controller": controller}
-            points.append(SweepPoint(values, config, text, run_id))
+            points.append(sweep_point(values, config, f"case {case}, {controller}"))
     return points
 
 

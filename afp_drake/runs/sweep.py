@@ -103,23 +103,29 @@ def grid_points(grid: dict[str, list], random: int = 0, seed: int = 0) -> list[d
     return combos
 
 
-def make_points(base: SimulationConfig, grid: dict[str, list], random: int = 0, seed: int = 0):
+def sweep_point(values: dict, config: SimulationConfig, where: str) -> SweepPoint:
+    """A validated point, named by the hash of its full config (a bad one raises one
+    AfpInputError prefixed with `where`: which grid point or case it is)."""
     from pydrake.common.yaml import yaml_dump_typed
 
     from afp_drake.runs.config import validate_config
+
+    try:
+        validate_config(config)
+    except AfpInputError as e:
+        raise AfpInputError(f"{where}: {e}") from None
+    text = yaml_dump_typed(config)
+    run_id = hashlib.sha256(text.encode()).hexdigest()[:12]
+    return SweepPoint(values, config, text, run_id)
+
+
+def make_points(base: SimulationConfig, grid: dict[str, list], random: int = 0, seed: int = 0):
     from afp_drake.runs.resolve import with_values
 
-    points = []
-    for values in grid_points(grid, random, seed):
-        config = with_values(base, values, "--grid")
-        try:
-            validate_config(config)
-        except AfpInputError as e:
-            raise AfpInputError(f"--grid point {_label(values)}: {e}") from None
-        text = yaml_dump_typed(config)
-        run_id = hashlib.sha256(text.encode()).hexdigest()[:12]
-        points.append(SweepPoint(values, config, text, run_id))
-    return points
+    return [
+        sweep_point(values, with_values(base, values, "--grid"), f"--grid point {_label(values)}")
+        for values in grid_points(grid, random, seed)
+    ]
 
 
 def run_point(config_yaml: str, run_dir: str, keep_logs: bool) -> dict:
