@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	# Compile the numba kernels once (about 10 s) into their on-disk cache, so that no
 	# run pays it: build a Scenario II run and step it 20 ms (every kernel is called).
-	$(BIN)/python -c "from afp_drake.runs.config import preset; from afp_drake.runs.simulate import AfpSimulation; AfpSimulation(preset('II', 3, 'pid-nn')).simulator.AdvanceTo(0.02)"
+	$(BIN)/python -c "from afp_drake.sim.presets import preset; from afp_drake.sim.simulation import AfpSimulation; AfpSimulation(preset('II', 3, 'pid-nn')).simulator.AdvanceTo(0.02)"
 	touch $(STAMP)
 
 demo: $(STAMP)

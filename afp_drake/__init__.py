@@ -30,18 +30,18 @@ DATA_DIR = PROJECT_ROOT / "data"
 # Public name → module that defines it. Imported on first use, so that `import afp_drake`
 # (and the CLI's start) does not load Drake.
 _PUBLIC = {
-    "SimulationConfig": "afp_drake.runs.config",
-    "preset": "afp_drake.runs.config",
-    "load_config": "afp_drake.runs.config",
-    "save_config": "afp_drake.runs.config",
-    "AfpHandles": "afp_drake.runs.diagram",
-    "build_afp_diagram": "afp_drake.runs.diagram",
-    "set_initial_state": "afp_drake.runs.diagram",
-    "AfpSimulation": "afp_drake.runs.simulate",
+    "SimulationConfig": "afp_drake.sim.config",
+    "preset": "afp_drake.sim.presets",
+    "load_config": "afp_drake.sim.resolve",
+    "save_config": "afp_drake.sim.config_io",
+    "AfpHandles": "afp_drake.sim.diagram",
+    "build_afp_diagram": "afp_drake.sim.diagram",
+    "set_initial_state": "afp_drake.sim.diagram",
+    "AfpSimulation": "afp_drake.sim.simulation",
     "plan_courses": "afp_drake.paths.toolpaths",
-    "sweep": "afp_drake.runs.sweep",
-    "robustness": "afp_drake.runs.robustness",
-    "resolve_config": "afp_drake.runs.resolve",
+    "sweep": "afp_drake.studies.sweep",
+    "robustness": "afp_drake.studies.robustness",
+    "resolve_config": "afp_drake.sim.resolve",
     "AfpInputError": "afp_drake.errors",
 }
 

@@ -36,8 +36,8 @@ from afp_drake.cell.workpiece import (
     PartPlacement,  # noqa: E402
     scenario_courses,  # noqa: E402
 )
-from afp_drake.runs.config import preset  # noqa: E402
-from afp_drake.runs.press import build_press_demo, contact_force_W  # noqa: E402
+from afp_drake.sim.presets import preset
+from afp_drake.sim.press import build_press_demo, contact_force_W  # noqa: E402
 
 
 def time_steps(demo, settle=0.5, window=1.0, repeats=3):

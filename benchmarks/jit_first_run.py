@@ -24,8 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 FIRST_RUN = """
 import time, json, dataclasses
 t0 = time.perf_counter()
-from afp_drake.runs.config import preset
-from afp_drake.runs.simulate import AfpSimulation
+from afp_drake.sim.config import preset
+from afp_drake.sim.simulation import AfpSimulation
 config = preset("II", 3, "pid-nn")
 sim = AfpSimulation(config)
 sim.simulator.AdvanceTo(0.02)

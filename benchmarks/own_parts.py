@@ -29,9 +29,9 @@ from afp_drake.paths.mesh_io import load_part_mesh
 from afp_drake.paths.toolpaths import plan_courses
 from afp_drake.planning.placement import choose_placement
 from afp_drake.planning.reference import CoursePath
-from afp_drake.runs.config import preset
-from afp_drake.runs.resolve import with_values
-from afp_drake.runs.simulate import run_simulation
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import with_values
+from afp_drake.sim.simulation import run_simulation
 
 
 def placement_time(repeat: int) -> None:

@@ -5,7 +5,7 @@
 1. The full Scenario II Test 3 PID+NN diagram (no Meshcat), in steady contact on the
    blade (after `--start` s of the run): CPU µs per 1 ms step.
 2. The plant alone in the same contact: the arm holding the roller on the same course
-   point with 10 N through C++ systems only (afp_drake/runs/press.py), same blade mesh
+   point with 10 N through C++ systems only (afp_drake/sim/press.py), same blade mesh
    and roller: the plant step's own cost.
 3. The same full diagram with its loggers sampling once a second: what logging (and the
    outputs only the loggers read) costs.
@@ -28,9 +28,9 @@ from pydrake.systems.analysis import Simulator
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from afp_drake.runs.config import preset  # noqa: E402
-from afp_drake.runs.press import build_press_demo  # noqa: E402
-from afp_drake.runs.simulate import AfpSimulation  # noqa: E402
+from afp_drake.sim.presets import preset
+from afp_drake.sim.press import build_press_demo  # noqa: E402
+from afp_drake.sim.simulation import AfpSimulation  # noqa: E402
 
 
 def cpu_us_per_step(simulator, window: float) -> float:

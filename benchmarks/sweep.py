@@ -17,8 +17,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from afp_drake.runs.config import preset  # noqa: E402
-from afp_drake.runs.sweep import sweep  # noqa: E402
+from afp_drake.sim.presets import preset
+from afp_drake.studies.sweep import sweep  # noqa: E402
 
 
 def main() -> None:

@@ -16,10 +16,11 @@ from pydrake.systems.analysis import Simulator
 
 from afp_drake.cell.disturbances import JointFriction, TowTension
 from afp_drake.errors import AfpInputError
-from afp_drake.runs.config import preset, validate_config
-from afp_drake.runs.diagram import build_afp_diagram
-from afp_drake.runs.resolve import with_values
-from afp_drake.runs.simulate import AfpSimulation
+from afp_drake.sim.config import validate_config
+from afp_drake.sim.diagram import build_afp_diagram
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import with_values
+from afp_drake.sim.simulation import AfpSimulation
 
 SHORT = {
     "scenario.duration": 1.0,
@@ -152,7 +153,7 @@ def test_part_pose_error_moves_the_part_and_the_contact_but_not_the_plan():
     # The path metric is against the course on the part as placed: beyond the nominal
     # run's error, the tow lands off the course by the tangential part of the shift,
     # dz_W − (dz_W·n) n, |dz|·sin θ (0.7 mm here), not the whole 1.5 mm.
-    from afp_drake.runs.simulate import as_placed_course
+    from afp_drake.sim.simulation import as_placed_course
 
     frame = moved.log["task_frame"][k]
     p_placed, _ = as_placed_course(h_moved, frame[:, 0:3], frame[:, 3:6])
@@ -165,7 +166,7 @@ def test_part_pose_error_moves_the_part_and_the_contact_but_not_the_plan():
 
 
 def test_part_pose_error_as_placed_course_is_the_rigid_motion():
-    from afp_drake.runs.simulate import as_placed_course
+    from afp_drake.sim.simulation import as_placed_course
 
     config = short_config(
         **{

@@ -5,7 +5,7 @@ import time
 import msgpack
 from pydrake.geometry import Meshcat
 
-from afp_drake.runs.interactive import live_loop
+from afp_drake.interactive import live_loop
 
 
 def _press(meshcat: Meshcat, name: str) -> None:

@@ -12,8 +12,8 @@ import afp_drake
 
 PACKAGE = Path(afp_drake.__file__).parent
 #: The pipeline, in order; a module may import only its own stage and earlier ones.
-STAGES = ("paths", "cell", "planning", "controllers", "runs")
-TOP_LEVEL = {"__init__", "__main__", "cli", "errors"}
+STAGES = ("paths", "cell", "planning", "controllers", "sim", "studies", "cli")
+TOP_LEVEL = {"__init__", "__main__", "errors", "interactive"}
 
 
 def _modules():
@@ -78,7 +78,7 @@ def test_public_api_is_lazy_and_complete():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
     from afp_drake import AfpSimulation, build_afp_diagram, load_config, preset, save_config
-    from afp_drake.runs.config import SimulationConfig
+    from afp_drake.sim.config import SimulationConfig
 
     assert callable(build_afp_diagram) and callable(AfpSimulation)
     assert isinstance(preset("I"), SimulationConfig)
@@ -113,9 +113,9 @@ def test_the_repository_cites_no_document_outside_it():
 
 
 def test_committed_diagram_is_the_one_the_code_builds():
-    from afp_drake.runs.config import preset
-    from afp_drake.runs.diagram import build_afp_diagram
-    from afp_drake.runs.graph import dot_structure, graphviz_dot, svg_structure
+    from afp_drake.sim.diagram import build_afp_diagram
+    from afp_drake.sim.graph import dot_structure, graphviz_dot, svg_structure
+    from afp_drake.sim.presets import preset
 
     diagram, _ = build_afp_diagram(preset("II", 3, "pid-nn"))  # `afp-drake diagram`'s default
     built = dot_structure(graphviz_dot(diagram))

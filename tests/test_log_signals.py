@@ -1,9 +1,9 @@
-"""The lean log's helpers (afp_drake/runs/log_signals.py); that the rebuilt log equals the
+"""The lean log's helpers (afp_drake/sim/log_signals.py); that the rebuilt log equals the
 one logged every 1 ms is tests/test_summary_equivalence.py."""
 
 import numpy as np
 
-from afp_drake.runs.log_signals import held
+from afp_drake.sim.log_signals import held
 
 
 def test_held_takes_the_last_sample_at_or_before_each_time():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from afp_drake.runs.metrics import (
+from afp_drake.sim.metrics import (
     RunSignals,
     count_rising,
     deviation_angle_deg,

@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 from test_metrics import make_signals
 
-from afp_drake.runs.metrics import (
+from afp_drake.sim.metrics import (
     count_rising,
     deviation_angle_deg,
     force_peak,

@@ -6,7 +6,7 @@ square root or a swapped sign each gives another number."""
 import numpy as np
 import pytest
 
-from afp_drake.runs.metrics import RunSignals, summarize
+from afp_drake.sim.metrics import RunSignals, summarize
 
 DT = 1e-3
 F_D = 10.0

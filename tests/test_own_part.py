@@ -18,10 +18,10 @@ from afp_drake.paths.mesh_io import load_part_mesh
 from afp_drake.paths.toolpaths import plan_courses
 from afp_drake.planning.placement import FastIk, check_courses, choose_placement
 from afp_drake.planning.reference import CoursePath
-from afp_drake.runs.config import preset
-from afp_drake.runs.resolve import resolve_config, with_values
-from afp_drake.runs.scenario import course_names, part_courses, resolve_placement
-from afp_drake.runs.simulate import AfpSimulation, run_simulation
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import resolve_config, with_values
+from afp_drake.sim.scenario import course_names, part_courses, resolve_placement
+from afp_drake.sim.simulation import AfpSimulation, run_simulation
 
 #: A short run: courses of about 60 mm at 25 mm/s with a 0.5 s feed ramp. The landing
 #: weighs much more in a course this short than in a real one (0.86 mm on the first
@@ -184,7 +184,7 @@ def test_all_courses_are_laid_in_the_parts_order(parts):
 
 def test_press_part_places_it_as_simulate_does_and_reaches_the_force(parts):
     from afp_drake.cell.plant import PartConfig
-    from afp_drake.runs.press import build_press_demo, part_press_point, run_press
+    from afp_drake.sim.press import build_press_demo, part_press_point, run_press
 
     part, p_WQ, n_W, t_W, where = part_press_point(PartConfig(stl=str(parts["cylinder"])))
     config, _ = resolve_placement(part_config(parts["cylinder"]))
@@ -240,7 +240,7 @@ def test_a_placement_into_the_robots_base_is_refused(parts):
 
 def test_press_point_far_from_the_part_or_off_the_skin_is_refused(parts):
     from afp_drake.cell.plant import PartConfig
-    from afp_drake.runs.press import part_press_point
+    from afp_drake.sim.press import part_press_point
 
     part = PartConfig(stl=str(parts["cylinder"]))
     with pytest.raises(AfpInputError, match="from the part's surface"):

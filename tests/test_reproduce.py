@@ -7,8 +7,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from afp_drake.runs import reproduce as reproduce_module
-from afp_drake.runs.plots import rmse_bars
+from afp_drake.studies import reproduce as reproduce_module
+from afp_drake.sim.plots import rmse_bars
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,7 @@ def test_reproduce_writes_the_table_and_the_figures(short_reproduce):
 def test_rmse_bars_axis_is_never_inverted(tmp_path, monkeypatch, values):
     """With no run in contact (e.g. reproduce --duration 1) the figure says so on a
     linear axis; with values, a log axis from below the smallest bar, bottom < top."""
-    import afp_drake.runs.plots as plots
+    import afp_drake.sim.plots as plots
 
     saved = {}
     real_save = plots._save
@@ -79,7 +79,7 @@ def test_rmse_bars_axis_is_never_inverted(tmp_path, monkeypatch, values):
 def test_claims_are_read_from_the_runs_summaries(short_reproduce):
     """claims.md / claims.csv come from the summaries: every 'ours' is a summary's figure,
     and changing a summary changes the row."""
-    from afp_drake.runs.claims import claims
+    from afp_drake.studies.claims import claims
 
     out, rows = short_reproduce
     with open(out / "claims.csv") as f:
@@ -113,7 +113,7 @@ def test_readme_claims_table_is_generated_from_the_committed_summaries():
     import json
     from pathlib import Path
 
-    from afp_drake.runs.claims import claims, claims_markdown, readme_block
+    from afp_drake.studies.claims import claims, claims_markdown, readme_block
 
     root = Path(__file__).resolve().parents[1]
     rows = json.loads((root / "docs" / "reproduce_summaries.json").read_text())
@@ -135,7 +135,7 @@ def test_claims_from_a_bad_summaries_file_is_one_clear_error(tmp_path, text, mes
     import argparse
 
     from afp_drake.errors import AfpInputError
-    from afp_drake.runs.claims import _run_cli
+    from afp_drake.cli.claims import _run_cli
 
     (tmp_path / "summaries.json").write_text(text)
     with pytest.raises(AfpInputError, match=message):

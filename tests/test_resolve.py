@@ -11,8 +11,10 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from afp_drake.errors import AfpInputError
-from afp_drake.runs.config import TEST_AMPLITUDE_N, load_config, preset, save_config
-from afp_drake.runs.resolve import resolve_config
+from afp_drake.sim.config import TEST_AMPLITUDE_N
+from afp_drake.sim.config_io import save_config
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import load_config, resolve_config
 
 
 @pytest.fixture
@@ -132,7 +134,7 @@ def test_cli_prints_the_preset_and_the_overrides(tmp_path):
 
 
 def test_a_plain_simulator_starts_at_the_runs_initial_state_and_reaches_contact():
-    from afp_drake.runs.diagram import build_afp_diagram
+    from afp_drake.sim.diagram import build_afp_diagram
 
     diagram, handles = build_afp_diagram(preset("I", controller="pid-nn"))
     simulator = Simulator(diagram)  # no set_initial_state: the default context is the start
@@ -149,8 +151,8 @@ def test_a_plain_simulator_starts_at_the_runs_initial_state_and_reaches_contact(
 def test_config_show_is_the_resolved_config_with_every_field_commented(write):
     from pydrake.common.yaml import yaml_load_typed
 
-    from afp_drake.runs.config import SimulationConfig
-    from afp_drake.runs.schema import undocumented
+    from afp_drake.sim.config import SimulationConfig
+    from afp_drake.sim.schema import undocumented
 
     assert undocumented(SimulationConfig) == []
     gains = write("gains.yaml", "controller: {f_d: 11.0}\n")
@@ -202,8 +204,8 @@ def test_scenario_flag_over_a_saved_scenario_II_config_takes_scenario_I_and_says
     [("pid", False), ("pid-nn", True), ("pid-tuned", False), ("pid-tuned-nn", True)],
 )
 def test_each_controller_preset_builds_what_it_names(controller, nn):
-    from afp_drake.runs.config import TUNED_PID_GAINS
-    from afp_drake.runs.diagram import build_afp_diagram
+    from afp_drake.controllers.config import TUNED_PID_GAINS
+    from afp_drake.sim.diagram import build_afp_diagram
 
     config = preset("II", 3, controller)
     tuned = controller.startswith("pid-tuned")

@@ -8,7 +8,7 @@ import pytest
 
 from afp_drake.cli import main
 from afp_drake.errors import AfpInputError
-from afp_drake.runs import robustness as rb
+from afp_drake.studies import robustness as rb
 
 SHORT_SETS = (
     "trajectory.touchdown_standoff=0",

@@ -10,8 +10,11 @@ from afp_drake.cell.plant import part_stl_path
 from afp_drake.cli import main
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
-from afp_drake.runs.config import load_config, preset, save_config, validate_config
-from afp_drake.runs.simulate import format_summary, run_simulation
+from afp_drake.sim.config import validate_config
+from afp_drake.sim.config_io import save_config
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import load_config
+from afp_drake.sim.simulation import format_summary, run_simulation
 
 
 def short_scenario(controller: str, duration: float, amplitude: float = 0.0):
@@ -360,7 +363,7 @@ def test_perturbation_site_is_the_arm_side_of_the_sensor_by_default():
     from pydrake.systems.framework import DiagramBuilder
 
     from afp_drake.cell.plant import add_afp_cell
-    from afp_drake.runs.diagram import perturbation_site
+    from afp_drake.sim.diagram import perturbation_site
 
     config = preset("II", 3, "pid-nn")
     assert config.scenario.perturbation.site == "arm"

@@ -23,9 +23,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from afp_drake.runs.config import preset  # noqa: E402
-from afp_drake.runs.log_signals import DIAGNOSTIC_NAMES  # noqa: E402
-from afp_drake.runs.simulate import AfpSimulation  # noqa: E402
+from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES  # noqa: E402
+from afp_drake.sim.presets import preset
+from afp_drake.sim.simulation import AfpSimulation  # noqa: E402
 
 REFERENCE = Path(__file__).parent / "data" / "summary_s2t3_5s.json"
 DURATION_S = 5.0

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from afp_drake.errors import AfpInputError
-from afp_drake.runs.config import preset
-from afp_drake.runs.sweep import grid_points, parse_grid, sweep
-from afp_drake.runs.sweep_plots import pareto_front
+from afp_drake.sim.presets import preset
+from afp_drake.studies.sweep import grid_points, parse_grid, sweep
+from afp_drake.studies.sweep_plots import pareto_front
 
 DURATION = 1.0  # s simulated per run: the approach only, enough to test the machinery
 

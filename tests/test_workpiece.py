@@ -21,7 +21,7 @@ def part_courses():
 
 
 def test_the_bundled_blade_has_the_courses_the_config_check_names(part_courses):
-    from afp_drake.runs.config import BLADE_COURSES
+    from afp_drake.sim.config import BLADE_COURSES
 
     assert sorted(part_courses) == [f"T{i:02d}" for i in range(1, BLADE_COURSES + 1)]
 

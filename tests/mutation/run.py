@@ -60,7 +60,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/test_cell.py",
         "tests/test_ft_kernel.py",
     ),
-    "afp_drake/runs/metrics.py": (
+    "afp_drake/sim/metrics.py": (
         "tests/test_metrics.py",
         "tests/test_metrics_two_courses.py",
         "tests/test_metrics_edges.py",

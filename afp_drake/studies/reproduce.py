@@ -4,13 +4,12 @@ Scenario II, tests 1-3, PID/PI against PID/PI + NN with the same gains, the pape
 the tuned baseline's (controller presets pid, pid-nn, pid-tuned, pid-tuned-nn), and Scenario I
 (T1-T6 in one run) for both controllers. Each run writes its own folder under
 DIR/runs/; DIR gets table.md, table.csv, claims.md and claims.csv (each claim of the
-paper beside our figure, afp_drake.runs.claims), rmse_bars.png (paper Figure 25) and
+paper beside our figure, afp_drake.studies.claims), rmse_bars.png (paper Figure 25) and
 compare_test1…3.png (PID/PI and PID/PI + NN on the same axes, Figures 19–24). Two runs
 are variants for the claims: the paper's controller as written and Theorem 1's rule.
 `--jobs N` runs the independent simulations in N processes.
 """
 
-import argparse
 import csv
 import json
 import multiprocessing
@@ -18,8 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from afp_drake.errors import AfpInputError
-from afp_drake.runs.config import preset
+from afp_drake.sim.presets import preset
 
 #: Runs that are not presets, for the paper's claims (claims.md): name → (the preset
 #: controller it starts from, the fields it changes).
@@ -65,7 +63,7 @@ def run_config(scenario: str, test: int, controller: str):
     """The configuration of one reproduce run: a preset, or a VARIANTS entry over one."""
     if controller not in VARIANTS:
         return preset(scenario, test, controller)
-    from afp_drake.runs.resolve import with_values
+    from afp_drake.sim.resolve import with_values
 
     base, changes = VARIANTS[controller]
     return with_values(preset(scenario, test, base), changes, f"reproduce {controller}")
@@ -81,7 +79,7 @@ def run_name(scenario: str, test: int, controller: str) -> str:
 
 def _one(job: tuple) -> dict:
     scenario, test, controller, out, duration = job
-    from afp_drake.runs.simulate import run_simulation
+    from afp_drake.sim.simulation import run_simulation
 
     config = run_config(scenario, test, controller)
     if duration:
@@ -115,8 +113,8 @@ def reproduce(out_dir: str | Path, jobs: int = 1, duration: float = 0.0) -> list
     else:
         rows = [_one(w) for w in work]
     write_tables(rows, out)
-    from afp_drake.runs.claims import write_claims
-    from afp_drake.runs.plots import comparison_figures, rmse_bars
+    from afp_drake.sim.plots import comparison_figures, rmse_bars
+    from afp_drake.studies.claims import write_claims
 
     write_claims(rows, out)
 
@@ -197,31 +195,3 @@ def write_tables(rows: list[dict], out: Path) -> None:
         writer.writeheader()
         writer.writerows(csv_rows)
     (out / "summaries.json").write_text(json.dumps(rows, indent=2, default=str) + "\n")
-
-
-def _run_cli(args: argparse.Namespace) -> int:
-    if args.jobs < 1:
-        raise AfpInputError(f"--jobs {args.jobs} must be ≥ 1")
-    rows = reproduce(args.out, args.jobs, args.duration)
-    print((Path(args.out) / "table.md").read_text().replace("&nbsp;", " "))
-    print(f"table: {Path(args.out) / 'table.md'}, {Path(args.out) / 'table.csv'}")
-    print(f"claims: {Path(args.out) / 'claims.md'}, {Path(args.out) / 'claims.csv'}")
-    print(f"figure: {Path(args.out) / 'rmse_bars.png'}")
-    return 0 if all(r.get("completed", True) for r in rows) else 1
-
-
-def register_cli(subparsers) -> None:
-    p = subparsers.add_parser(
-        "reproduce",
-        help="run the paper's Scenario II (3 tests × 2 controllers) and Scenario I",
-        description=__doc__.split("\n\n")[0],
-    )
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=0.0,
-        help="simulated time per run (s); 0: approach plus one pass (default)",
-    )
-    p.set_defaults(func=_run_cli)

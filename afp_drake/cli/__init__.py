@@ -1,9 +1,12 @@
-"""The `afp-drake` command line (docs/design.md §7).
+"""Stage 7, cli: the `afp-drake` command line (docs/cli.md), argparse only here.
 
-Each command lives in the module that implements it; that module exposes
-`register_cli(subparsers)`, which adds its sub-parser and sets `func`. This file only
-collects them and turns bad input (`AfpInputError`, a bad argument, a file that cannot be
-read or written) into one clear line on stderr and a non-zero exit status (docs/design.md §7).
+One module a command (`blade`, `paths`, `simulate`, `config`, `reproduce`, `claims`,
+`sweep`, `robustness`, `press`, `diagram`), each exposing `register_cli(subparsers)`, which
+adds its sub-parser and sets `func`; `common` declares the arguments several commands share
+(the preset, its layers, where many runs go). This module collects them and turns bad input
+(`AfpInputError`, a bad argument, a file that cannot be read or written) into one clear
+line on stderr and a non-zero exit status. Hands to the user: the commands' outputs and
+exit status.
 """
 
 from __future__ import annotations
@@ -16,17 +19,20 @@ import sys
 from afp_drake.errors import AfpInputError
 
 # Modules that contribute sub-commands, in the order `--help` lists them.
-COMMAND_MODULES: tuple[str, ...] = (
-    "afp_drake.paths.blade",
-    "afp_drake.paths.toolpaths",
-    "afp_drake.runs.simulate",
-    "afp_drake.runs.schema",
-    "afp_drake.runs.reproduce",
-    "afp_drake.runs.claims",
-    "afp_drake.runs.sweep",
-    "afp_drake.runs.robustness",
-    "afp_drake.runs.press",
-    "afp_drake.runs.graph",
+COMMAND_MODULES: tuple[str, ...] = tuple(
+    f"afp_drake.cli.{name}"
+    for name in (
+        "blade",
+        "paths",
+        "simulate",
+        "config",
+        "reproduce",
+        "claims",
+        "sweep",
+        "robustness",
+        "press",
+        "diagram",
+    )
 )
 
 

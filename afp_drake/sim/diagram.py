@@ -49,6 +49,7 @@ from afp_drake.controllers import (
     PerturbationSource,
     SelectionMixer,
 )
+from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.reference import CoursePath
@@ -59,15 +60,9 @@ from afp_drake.planning.task_frame import (
     desired_task_frame_source,
 )
 from afp_drake.planning.trajectory import JointTrajectory
-from afp_drake.runs.config import (
-    ControllerConfig,
-    NnConfig,
-    SimulationConfig,
-    uses_nn,
-    validate_config,
-)
-from afp_drake.runs.log_signals import DIAGNOSTIC_LOGS, DIAGNOSTICS_EVERY, METRIC_LOGS
-from afp_drake.runs.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
+from afp_drake.sim.config import SimulationConfig, validate_config
+from afp_drake.sim.log_signals import DIAGNOSTIC_LOGS, DIAGNOSTICS_EVERY, METRIC_LOGS
+from afp_drake.sim.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
     ScenarioPlan,
     plan_scenario,
     resolve_placement,
@@ -519,7 +514,7 @@ def _add_loggers(
 ) -> dict[str, VectorLogSink]:
     """One VectorLogSink per logged signal, by signal name: the plant state and
     `METRIC_LOGS` at `config.log_period`, `DIAGNOSTIC_LOGS` at `DIAGNOSTICS_EVERY` log
-    periods; the rest of the log is rebuilt after the run (afp_drake/runs/log_signals.py)."""
+    periods; the rest of the log is rebuilt after the run (afp_drake/sim/log_signals.py)."""
     systems["task_frame_source"] = refs.frame_source
     loggers = {}
     for table, period in (

@@ -1,7 +1,7 @@
 """What the notebooks share: the one quick/headless switch, and a live Meshcat loop that
 stops by itself when nobody is there.
 
-    from afp_drake.runs.interactive import QUICK, live_loop
+    from afp_drake.interactive import QUICK, live_loop
 
 `AFP_QUICK=1` (set by `make test` for the notebooks) shortens every horizon; the same
 cells run either way.

@@ -22,18 +22,17 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from afp_drake.errors import AfpInputError
-from afp_drake.runs.config import (
+from afp_drake.sim.config import (
     DEFAULT_CONTROLLER,
     DEFAULT_SCENARIO,
     DEFAULT_TEST,
     PART_SCENARIO,
     TEST_AMPLITUDE_N,
     SimulationConfig,
-    check_field_types,
-    preset,
-    read_config_mapping,
     validate_config,
 )
+from afp_drake.sim.config_io import check_field_types, read_config_mapping
+from afp_drake.sim.presets import preset
 
 #: The fields that name the preset, and the flag that sets each.
 LABEL_KEYS = {
@@ -285,3 +284,11 @@ def dump_with_provenance(resolved: Resolved) -> str:
     head = [f"# preset: {resolved.label}"]
     head += [f"# override: {line}" for line in resolved.overrides] or ["# no overrides"]
     return "\n".join(head) + "\n" + yaml_dump_typed(resolved.config)
+
+
+def load_config(path: str | Path) -> SimulationConfig:
+    """A config file over the preset it names (afp_drake.sim.resolve: the fields the file
+    sets override that preset; a saved config.yaml sets them all)."""
+    from afp_drake.sim.resolve import resolve_config
+
+    return resolve_config(config_file=path).config

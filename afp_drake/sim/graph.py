@@ -13,7 +13,6 @@ writes the graph without it.
 
 from __future__ import annotations
 
-import argparse
 import html
 import re
 from pathlib import Path
@@ -81,7 +80,7 @@ def render_svg(dot: str) -> str:
 
 def write_diagram(config, out: str | Path) -> Path:
     """Builds the run's diagram for `config` and writes it to `out` (.svg or .dot)."""
-    from afp_drake.runs.diagram import build_afp_diagram
+    from afp_drake.sim.diagram import build_afp_diagram
 
     out = Path(out)
     if out.suffix not in (".svg", ".dot"):
@@ -92,30 +91,3 @@ def write_diagram(config, out: str | Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     return out
-
-
-def _run_cli(args: argparse.Namespace) -> int:
-    from afp_drake.runs.config import preset
-
-    path = write_diagram(preset(args.scenario, args.test, args.controller), args.out)
-    print(f"diagram: {path}")
-    return 0
-
-
-def register_cli(subparsers) -> None:
-    from afp_drake.runs.config import CONTROLLERS, SCENARIOS
-
-    p = subparsers.add_parser(
-        "diagram",
-        help="draw the Drake diagram of a run (systems and connections) as SVG or DOT",
-        description=__doc__.split("\n\n")[0],
-    )
-    p.add_argument("--scenario", choices=SCENARIOS, default="II", help="default: %(default)s")
-    p.add_argument("--test", type=int, choices=(1, 2, 3), default=3, help="default: %(default)s")
-    p.add_argument(
-        "--controller", choices=CONTROLLERS, default="pid-nn", help="default: %(default)s"
-    )
-    p.add_argument(
-        "--out", default="docs/diagram.svg", help="a .svg or .dot file (default: %(default)s)"
-    )
-    p.set_defaults(func=_run_cli)

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course  # noqa: E402
-from afp_drake.runs.metrics import deviation_angle_deg  # noqa: E402
+from afp_drake.sim.metrics import deviation_angle_deg  # noqa: E402
 
 AXES = ("x", "y", "z")
 #: The contact phase's shading on every time axis.

@@ -16,7 +16,6 @@ run recorded with its error), and writes
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -125,7 +124,7 @@ class RobustnessResult:
 
 
 def parse_controllers(text: str) -> list[str]:
-    from afp_drake.runs.config import CONTROLLERS
+    from afp_drake.controllers.config import CONTROLLERS
 
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
@@ -155,8 +154,8 @@ def parse_cases(text: str | None) -> list[str]:
 def make_points(scenario, test, controllers, cases, sets=(), duration=None):
     """One sweep point per case and controller: the preset (with --set and --duration),
     then the case's fields."""
-    from afp_drake.runs.resolve import resolve_config, with_values
-    from afp_drake.runs.sweep import sweep_point
+    from afp_drake.sim.resolve import resolve_config, with_values
+    from afp_drake.studies.sweep import sweep_point
 
     flags = {}
     if duration is not None:
@@ -333,8 +332,8 @@ def robustness(
     progress: bool = True,
 ) -> RobustnessResult:
     """Runs the study and writes robustness.csv, robustness.md and robustness.png."""
-    from afp_drake.runs.resolve import preset_label
-    from afp_drake.runs.sweep import run_points
+    from afp_drake.sim.resolve import preset_label
+    from afp_drake.studies.sweep import run_points
 
     if workers < 1:
         raise AfpInputError(f"--workers {workers} must be ≥ 1")
@@ -366,61 +365,3 @@ def robustness(
         json.dumps({"wall_time_s": wall, "runs": len(points), "ran": ran}, indent=2) + "\n"
     )
     return RobustnessResult(rows=rows, out_dir=out, wall_time_s=wall, ran=ran)
-
-
-def _run_cli(args: argparse.Namespace) -> int:
-    result = robustness(
-        args.out,
-        scenario=args.scenario,
-        test=args.test,
-        controllers=parse_controllers(args.controllers),
-        cases=parse_cases(args.cases),
-        sets=args.set or (),
-        duration=args.duration,
-        workers=args.workers,
-        scheduler=args.scheduler,
-    )
-    failed = [r for r in result.rows if r["error"]]
-    print(
-        f"robustness: {len(result.rows)} runs ({result.ran} run now, "
-        f"{result.wall_time_s / 60:.1f} min wall), {len(failed)} failed"
-    )
-    for line in bar_lines(result.rows):
-        print(f"  {line[2:]}")
-    for name in ("robustness.csv", "robustness.md", "robustness.png"):
-        print(f"  {name[11:]}: {Path(args.out) / name}")
-    return 1 if failed else 0
-
-
-def register_cli(subparsers) -> None:
-    from afp_drake.runs.config import SCENARIOS
-
-    p = subparsers.add_parser(
-        "robustness",
-        help="the standard disturbance cases for several controllers on Dask; "
-        "robustness.csv/.md/.png",
-        description=__doc__.split("\n\n")[0],
-    )
-    p.add_argument("--scenario", choices=SCENARIOS, default="II", help="the preset's scenario")
-    p.add_argument("--test", type=int, choices=(1, 2, 3), default=None, help="Scenario II test")
-    p.add_argument(
-        "--controllers",
-        default=",".join(DEFAULT_CONTROLLERS),
-        help="comma-separated controller presets",
-    )
-    p.add_argument(
-        "--cases",
-        default=None,
-        help=f"comma-separated cases of the standard set (default: all: {', '.join(CASES)})",
-    )
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override every run")
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=STUDY_DURATION_S,
-        help="simulated s per run (0: the approach and one whole pass)",
-    )
-    p.add_argument("--out", required=True, help="the study's folder")
-    p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler, tcp://HOST:PORT")
-    p.set_defaults(func=_run_cli)

@@ -45,7 +45,7 @@ from afp_drake.planning.trajectory import (
     initial_configuration,
     plan_afp_trajectory,
 )
-from afp_drake.runs.config import (
+from afp_drake.sim.config import (
     ALL_COURSES,
     MAX_DURATION_S,
     MAX_LOG_SAMPLES,
@@ -164,7 +164,7 @@ def scenario_paths(config: SimulationConfig) -> list[CoursePath]:
     if config.cell.part.placement.auto:
         raise AfpInputError(
             "cell.part.placement.auto: the placement is not chosen yet; call "
-            "afp_drake.runs.scenario.resolve_placement(config) first"
+            "afp_drake.sim.scenario.resolve_placement(config) first"
         )
     _, courses = part_courses(config)
     by_name = {c.name: c for c in courses}

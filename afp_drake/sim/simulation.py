@@ -9,7 +9,6 @@ error, Ctrl-C), what was logged until then is still written, with the error in t
 summary, and the error is raised again.
 """
 
-import argparse
 import copy
 import dataclasses
 import json
@@ -22,24 +21,14 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from afp_drake.cell.plant import PROJECT_ROOT, part_stl_path
-from afp_drake.cell.workpiece import SCENARIO_COURSES
-from afp_drake.errors import AfpInputError
+from afp_drake.controllers.config import uses_nn
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
-from afp_drake.runs.config import (
-    CONTROLLER_HELP,
-    CONTROLLERS,
-    PART_SCENARIO,
-    SCENARIO_NAMES,
-    TEST_AMPLITUDE_N,
-    SimulationConfig,
-    uses_nn,
-    validate_config,
-)
-from afp_drake.runs.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
-from afp_drake.runs.log_signals import DIAGNOSTIC_NAMES, held, rebuild
-from afp_drake.runs.metrics import RunSignals, summarize
-from afp_drake.runs.resolve import describe_config, dump_with_provenance
-from afp_drake.runs.scenario import resolve_placement
+from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
+from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
+from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
+from afp_drake.sim.metrics import RunSignals, summarize
+from afp_drake.sim.resolve import describe_config, dump_with_provenance
+from afp_drake.sim.scenario import resolve_placement
 
 
 @dataclass
@@ -52,38 +41,10 @@ class RunResult:
     error: BaseException | None = None
 
 
-class _Progress:
-    """A one-line progress bar on stderr: simulated seconds and realtime factor."""
-
-    def __init__(self, total: float, enabled: bool):
-        self.total, self.enabled = total, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.last_line = -1.0
-
-    def update(self, t: float) -> None:
-        if not self.enabled:
-            return
-        wall = time.perf_counter() - self.t0
-        rtf = t / wall if wall > 0 else float("inf")
-        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        line = f"[{bar:<30}] {t:6.1f}/{self.total:.1f} s simulated, realtime factor {rtf:4.2f}"
-        if self.tty:
-            print("\r" + line, end="", file=sys.stderr, flush=True)
-        elif t - self.last_line >= max(self.total / 10, 1.0) or frac >= 1.0:
-            print(line, file=sys.stderr, flush=True)
-            self.last_line = t
-
-    def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr)
-
-
 def collect_log(handles: AfpHandles, context) -> dict[str, np.ndarray]:
     """Every logged signal as an array (samples along axis 0), plus "t": the loggers of the
     log period as they are, those of the diagnostics period held on their time grid, and
-    the signals that are rebuilt after the run (afp_drake/runs/log_signals.py)."""
+    the signals that are rebuilt after the run (afp_drake/sim/log_signals.py)."""
     log: dict[str, np.ndarray] = {}
     slow: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, logger in handles.loggers.items():
@@ -272,7 +233,7 @@ def course_summary(handles: AfpHandles) -> dict:
         out["course_aliases"] = dict(handles.aliases)
     if c.scenario.name == PART_SCENARIO:
         placement = c.cell.part.placement
-        from afp_drake.runs.scenario import part_courses
+        from afp_drake.sim.scenario import part_courses
 
         out["part"] = {
             "stl": str(part_stl_path(c.cell.part)),
@@ -344,7 +305,7 @@ def run_simulation(
             np.savez_compressed(out / "log.npz", **log)
             result.files["log"] = str(out / "log.npz")
         if figures and len(log["t"]) > 1:
-            from afp_drake.runs.plots import run_figures
+            from afp_drake.sim.plots import run_figures
 
             result.files["figures"] = str(run_figures(log, handles, out / "figures"))
         if handles.visualizer is not None and replay:
@@ -485,184 +446,29 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def resolve_from_args(args: argparse.Namespace):
-    """The run's configuration from `simulate`'s arguments (afp_drake.runs.resolve)."""
-    from afp_drake.runs.resolve import resolve_config
+class _Progress:
+    """A one-line progress bar on stderr: simulated seconds and realtime factor."""
 
-    flags, names = {}, {}
+    def __init__(self, total: float, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.last_line = -1.0
 
-    def flag(key, value, name):
-        flags[key], names[key] = value, name
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        wall = time.perf_counter() - self.t0
+        rtf = t / wall if wall > 0 else float("inf")
+        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        line = f"[{bar:<30}] {t:6.1f}/{self.total:.1f} s simulated, realtime factor {rtf:4.2f}"
+        if self.tty:
+            print("\r" + line, end="", file=sys.stderr, flush=True)
+        elif t - self.last_line >= max(self.total / 10, 1.0) or frac >= 1.0:
+            print(line, file=sys.stderr, flush=True)
+            self.last_line = t
 
-    scenario = args.scenario
-    if getattr(args, "part", None):
-        if scenario not in (None, PART_SCENARIO):
-            raise AfpInputError(
-                f"--part {args.part} with --scenario {scenario}: the paper's scenarios run on "
-                "the bundled blade; a part's run is --part alone (or --scenario part)"
-            )
-        scenario = PART_SCENARIO
-        flag("cell.part.stl", args.part, "--part")
-    if getattr(args, "units", None):
-        flag("cell.part.units", args.units, "--units")
-    if getattr(args, "courses", None) is not None:
-        names_ = [c.strip() for c in args.courses.split(",") if c.strip()]
-        if not names_:
-            raise AfpInputError(
-                f"--courses {args.courses!r}: give course names, e.g. T03,T07, or all"
-            )
-        flag("scenario.courses", names_, "--courses")
-    if getattr(args, "placement", None):
-        text = args.placement.strip()
-        if text == "auto":
-            flag("cell.part.placement.auto", True, "--placement")
-        else:
-            try:
-                x, y, z, yaw = (float(v) for v in text.split(","))
-            except ValueError:
-                raise AfpInputError(
-                    f"--placement {text!r}: give 'auto' or X,Y,Z,YAW_DEG (the part frame's "
-                    "origin in world, m, and its turn about z, degrees), e.g. 0.35,0,0.15,90"
-                ) from None
-            flag("cell.part.placement.p_WP", [x, y, z], "--placement")
-            flag("cell.part.placement.rpy_WP_deg", [0.0, 0.0, yaw], "--placement")
-            flag("cell.part.placement.auto", False, "--placement")
-    if getattr(args, "force", None) is not None:
-        flag("controller.f_d", args.force, "--force")
-    if getattr(args, "feed", None) is not None:
-        flag("trajectory.feed_rate", args.feed, "--feed")
-    if getattr(args, "skip_unreachable", False):
-        flag("scenario.skip_unreachable", True, "--skip-unreachable")
-    if args.duration is not None:
-        if not (np.isfinite(args.duration) and args.duration >= 0):
-            raise AfpInputError(
-                f"--duration {args.duration} must be a finite number of seconds ≥ 0 "
-                "(0: the approach and one pass of the courses)"
-            )
-        flags["scenario.duration"] = args.duration
-    resolved = resolve_config(
-        scenario, args.test, args.controller, args.config or None, flags, args.set or (), names
-    )
-    if resolved.config.scenario.name != PART_SCENARIO:
-        for name in ("placement", "units", "skip_unreachable"):
-            if getattr(args, name, None):
-                raise AfpInputError(
-                    f"--{name.replace('_', '-')} is for a part's run (--part PART.stl); the "
-                    "paper's scenarios keep the bundled blade where it is"
-                )
-    return resolved
-
-
-def _run_cli(args: argparse.Namespace) -> int:
-    resolved = resolve_from_args(args)
-    for line in resolved.conflicts:
-        print(f"afp-drake simulate: note: {line}", file=sys.stderr)
-    out = Path(args.out)
-    result = run_simulation(
-        resolved.config,
-        out,
-        replay=not args.no_replay,
-        progress=not args.quiet,
-        resolved=resolved,
-    )
-    print(format_summary(result.summary))
-    for kind, path in result.files.items():
-        print(f"  {kind}: {path}")
-    return 0
-
-
-def register_cli(subparsers) -> None:
-    p = subparsers.add_parser(
-        "simulate",
-        help="simulate one scenario/test/controller and write log, summary, figures, replay",
-        description="Simulate the AFP cell under the hybrid controller (docs/design.md §5–7).",
-    )
-    tests = ", ".join(f"{t}: {a:g} N" for t, a in TEST_AMPLITUDE_N.items())
-    p.add_argument(
-        "--scenario",
-        choices=SCENARIO_NAMES,
-        default=None,
-        help="the preset's scenario: I (T1–T6) or II (T1) on the bundled blade, whose T1–T6 "
-        "are its courses "
-        + ", ".join(f"{k} = {v}" for k, v in SCENARIO_COURSES.items())
-        + "; part: a part's own courses (what --part sets); default: the --config file's, "
-        "else II",
-    )
-    p.add_argument(
-        "--test",
-        type=int,
-        choices=(1, 2, 3),
-        default=None,
-        help=f"Scenario II's test, its perturbation amplitude ({tests}); default: the "
-        "--config file's, else 3",
-    )
-    p.add_argument(
-        "--controller",
-        choices=CONTROLLERS,
-        default=None,
-        help="; ".join(f"{k}: {v}" for k, v in CONTROLLER_HELP.items())
-        + "; default: the --config file's, else pid-nn",
-    )
-    p.add_argument(
-        "--config",
-        default="",
-        help="a YAML file: the fields it sets override the preset (a saved config.yaml "
-        "sets them all)",
-    )
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override one field last, YAML-typed (repeatable): --set controller.f_d=12 "
-        "--set controller.pid.kp=[80,80,40,40,40,40]",
-    )
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        help="simulated time (s); 0: the approach and one pass of the courses (the "
-        "presets'); longer than one pass runs the courses again until then (at most 600 s); "
-        "default: the preset's or the --config file's",
-    )
-    p.add_argument(
-        "--out", default="results/simulate", help="output directory (default: %(default)s)"
-    )
-    part = p.add_argument_group(
-        "your own part",
-        "Lay tow on any STL: its courses are planned as `afp-drake paths` plans them "
-        "(scenario.toolpaths), the part placed in the cell, the chosen courses laid one "
-        "after another in their order (approach, lay-down, course, unload, lift-off, "
-        "transfer) under the same controller, with the same metrics, figures and replay.",
-    )
-    part.add_argument("--part", metavar="PART.stl", help="the part (sets cell.part.stl)")
-    part.add_argument(
-        "--units",
-        choices=("auto", "m", "mm"),
-        default=None,
-        help="the STL's units (auto: mm if the largest extent exceeds 20); default auto",
-    )
-    part.add_argument(
-        "--courses",
-        metavar="T03,T07|all",
-        help="the courses to lay, named as `afp-drake paths` names them, or all; default: the "
-        "two middle courses",
-    )
-    part.add_argument(
-        "--placement",
-        metavar="auto|X,Y,Z,YAW_DEG",
-        help="auto (the default for a part): search a pose in front of the robot where the "
-        "courses can be laid (reach with the tool normal to the surface, joint margin, no "
-        "arm-part collision), print it and save it in config.yaml; or the part frame's "
-        "origin in world (m) and its turn about z (deg)",
-    )
-    part.add_argument("--force", type=float, help="desired contact force f_d (N); default 10")
-    part.add_argument("--feed", type=float, help="feed rate (m/s); default 0.01")
-    part.add_argument(
-        "--skip-unreachable",
-        action="store_true",
-        help="lay the courses that can be laid and list the others in the summary, instead "
-        "of stopping with one line per course that cannot",
-    )
-    p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_run_cli)
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            print(file=sys.stderr)

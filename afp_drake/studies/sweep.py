@@ -21,7 +21,6 @@ is not run again. A point that fails is recorded with its error and the others g
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
 import itertools
@@ -36,7 +35,7 @@ import numpy as np
 import yaml
 
 from afp_drake.errors import AfpInputError
-from afp_drake.runs.config import SimulationConfig
+from afp_drake.sim.config import SimulationConfig
 
 #: The summary's headline metrics, plotted by the sweep's figures.
 PATH_METRIC, FORCE_METRIC = "rmse_xyz_m", "force_rmse_pct"
@@ -67,7 +66,7 @@ class SweepResult:
 
 def parse_grid(items: list[str]) -> dict[str, list]:
     """["KEY=V1,V2,…", …] → {key: [values]} (YAML-typed; vectors as [a, b, c])."""
-    from afp_drake.runs.resolve import LABEL_KEYS, parse_set
+    from afp_drake.sim.resolve import LABEL_KEYS, parse_set
 
     grid: dict[str, list] = {}
     for item in items:
@@ -108,7 +107,7 @@ def sweep_point(values: dict, config: SimulationConfig, where: str) -> SweepPoin
     AfpInputError prefixed with `where`: which grid point or case it is)."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from afp_drake.runs.config import validate_config
+    from afp_drake.sim.config import validate_config
 
     try:
         validate_config(config)
@@ -120,7 +119,7 @@ def sweep_point(values: dict, config: SimulationConfig, where: str) -> SweepPoin
 
 
 def make_points(base: SimulationConfig, grid: dict[str, list], random: int = 0, seed: int = 0):
-    from afp_drake.runs.resolve import with_values
+    from afp_drake.sim.resolve import with_values
 
     return [
         sweep_point(values, with_values(base, values, "--grid"), f"--grid point {_label(values)}")
@@ -133,7 +132,7 @@ def run_point(config_yaml: str, run_dir: str, keep_logs: bool) -> dict:
     {"error": …} when it fails; never raises."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from afp_drake.runs.simulate import run_simulation
+    from afp_drake.sim.simulation import run_simulation
 
     out = Path(run_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -214,7 +213,7 @@ def sweep(
         result.rows.append(row)
     write_results(result, out / "results.csv")
     if figures:
-        from afp_drake.runs.sweep_plots import sweep_figures
+        from afp_drake.studies.sweep_plots import sweep_figures
 
         sweep_figures(result, out / "figures")
     return result
@@ -253,7 +252,7 @@ def run_points(
 
 
 def _with_duration(config: SimulationConfig, duration: float) -> SimulationConfig:
-    from afp_drake.runs.resolve import with_values
+    from afp_drake.sim.resolve import with_values
 
     return with_values(config, {"scenario.duration": float(duration)}, "--duration")
 
@@ -329,64 +328,3 @@ def write_results(result: SweepResult, path: Path) -> None:
         writer.writeheader()
         for row in result.rows:
             writer.writerow({k: _cell(row.get(k, "")) for k in columns})
-
-
-def _run_cli(args: argparse.Namespace) -> int:
-    from afp_drake.runs.resolve import resolve_config
-
-    resolved = resolve_config(
-        args.scenario, args.test, args.controller, args.config or None, None, args.set or ()
-    )
-    grid = parse_grid(args.grid or [])
-    if not grid:
-        raise AfpInputError("give at least one --grid KEY=V1,V2,…")
-    result = sweep(
-        resolved.config,
-        grid,
-        args.out,
-        random=args.random,
-        seed=args.seed,
-        duration=args.duration,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        keep_logs=args.keep_logs,
-    )
-    failed = [r for r in result.rows if r["error"]]
-    print(f"sweep of {resolved.label}: {len(result.rows)} points, {len(failed)} failed")
-    print(f"  results: {Path(args.out) / 'results.csv'}")
-    print(f"  figures: {Path(args.out) / 'figures'}")
-    return 1 if failed else 0
-
-
-def register_cli(subparsers) -> None:
-    from afp_drake.runs.config import CONTROLLERS, SCENARIO_NAMES
-
-    p = subparsers.add_parser(
-        "sweep",
-        help="run a grid (or random points) of configurations on Dask; results.csv, figures",
-        description=__doc__.split("\n\n")[0],
-    )
-    p.add_argument("--config", default="", help="the base configuration (YAML)")
-    p.add_argument(
-        "--scenario",
-        choices=SCENARIO_NAMES,
-        default=None,
-        help="the base's preset (part: a part's run, its STL in --config or --set cell.part.stl=…)",
-    )
-    p.add_argument("--test", type=int, choices=(1, 2, 3), default=None, help="Scenario II test")
-    p.add_argument("--controller", choices=CONTROLLERS, default=None)
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override the base")
-    p.add_argument(
-        "--grid",
-        action="append",
-        metavar="KEY=V1,V2,…",
-        help="a swept dotted key and its YAML values (repeatable; vectors as [a,b,…])",
-    )
-    p.add_argument("--random", type=int, default=0, help="run N points drawn from the grid")
-    p.add_argument("--seed", type=int, default=0, help="seed of --random")
-    p.add_argument("--duration", type=float, default=None, help="simulated s per run")
-    p.add_argument("--out", required=True, help="the sweep's folder")
-    p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler, tcp://HOST:PORT")
-    p.add_argument("--keep-logs", action="store_true", help="keep each run's log.npz")
-    p.set_defaults(func=_run_cli)

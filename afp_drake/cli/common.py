@@ -1,0 +1,62 @@
+"""The arguments several commands share, declared once: the preset a run starts from
+(`--scenario/--test/--controller`), its layers (`--config`, `--set`) and where many runs go
+(`--workers`, `--scheduler`). Every default is None: the --config file's, else the default
+preset (Scenario II, Test 3, pid-nn), as `afp_drake.sim.resolve.resolve_config` resolves it."""
+
+from __future__ import annotations
+
+import argparse
+
+from afp_drake.cell.workpiece import SCENARIO_COURSES
+from afp_drake.controllers.config import CONTROLLER_HELP, CONTROLLERS
+from afp_drake.sim.config import SCENARIO_NAMES, TEST_AMPLITUDE_N
+
+
+def add_preset_arguments(
+    p: argparse.ArgumentParser,
+    *,
+    controller: bool = True,
+    config: str | None = "a YAML file: the fields it sets override the preset (a saved "
+    "config.yaml sets them all)",
+    set_help: str = "override one field last, YAML-typed (repeatable): --set controller.f_d=12 "
+    "--set controller.pid.kp=[80,80,40,40,40,40]",
+) -> None:
+    """Adds --scenario, --test, [--controller], [--config] and --set to `p`."""
+    tests = ", ".join(f"{t}: {a:g} N" for t, a in TEST_AMPLITUDE_N.items())
+    p.add_argument(
+        "--scenario",
+        choices=SCENARIO_NAMES,
+        default=None,
+        help="the preset's scenario: I (T1–T6) or II (T1) on the bundled blade, whose T1–T6 "
+        "are its courses "
+        + ", ".join(f"{k} = {v}" for k, v in SCENARIO_COURSES.items())
+        + "; part: a part's own courses (its STL from --part, --config or --set "
+        "cell.part.stl=…); default: the --config file's, else II",
+    )
+    p.add_argument(
+        "--test",
+        type=int,
+        choices=tuple(TEST_AMPLITUDE_N),
+        default=None,
+        help=f"Scenario II's test, its perturbation amplitude ({tests}); default: the "
+        "--config file's, else 3",
+    )
+    if controller:
+        p.add_argument(
+            "--controller",
+            choices=CONTROLLERS,
+            default=None,
+            help="; ".join(f"{k}: {v}" for k, v in CONTROLLER_HELP.items())
+            + "; default: the --config file's, else pid-nn",
+        )
+    if config:
+        p.add_argument("--config", default="", help=config)
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
+
+
+def add_executor_arguments(p: argparse.ArgumentParser) -> None:
+    """Adds --workers and --scheduler (where a study's runs go)."""
+    p.add_argument("--workers", type=int, default=2, help="local worker processes")
+    p.add_argument(
+        "--scheduler", default=None, help="a running Dask scheduler, tcp://HOST:PORT, instead"
+    )

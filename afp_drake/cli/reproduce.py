@@ -1,0 +1,35 @@
+"""`afp-drake reproduce`: the paper's experiments end to end (docs/design.md §5–7)."""
+
+import argparse
+from pathlib import Path
+
+from afp_drake.errors import AfpInputError
+from afp_drake.studies.reproduce import reproduce
+
+
+def _run_cli(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        raise AfpInputError(f"--jobs {args.jobs} must be ≥ 1")
+    rows = reproduce(args.out, args.jobs, args.duration)
+    print((Path(args.out) / "table.md").read_text().replace("&nbsp;", " "))
+    print(f"table: {Path(args.out) / 'table.md'}, {Path(args.out) / 'table.csv'}")
+    print(f"claims: {Path(args.out) / 'claims.md'}, {Path(args.out) / 'claims.csv'}")
+    print(f"figure: {Path(args.out) / 'rmse_bars.png'}")
+    return 0 if all(r.get("completed", True) for r in rows) else 1
+
+
+def register_cli(subparsers) -> None:
+    p = subparsers.add_parser(
+        "reproduce",
+        help="run the paper's Scenario II (3 tests × 2 controllers) and Scenario I",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=0.0,
+        help="simulated time per run (s); 0: approach plus one pass (default)",
+    )
+    p.set_defaults(func=_run_cli)

@@ -1,0 +1,97 @@
+"""The paper's set-ups, one per scenario / test / controller (docs/design.md §5).
+
+config = preset("II", test=3, controller="pid-nn")
+"""
+
+import copy
+import dataclasses
+
+from afp_drake.cell.plant import (
+    PartConfig,
+)
+from afp_drake.cell.workpiece import SCENARIO_COURSES
+from afp_drake.controllers.config import CONTROLLERS, LYAPUNOV_NN, TUNED_PID_GAINS
+from afp_drake.errors import AfpInputError
+from afp_drake.sim.config import (
+    BLADE_COLLISION_FACES,
+    DEFAULT_CONTROLLER,
+    DEFAULT_SCENARIO,
+    DEFAULT_TEST,
+    PAPER_INITIAL_OFFSET,
+    PART_SCENARIO,
+    SCENARIO_NAMES,
+    TEST_AMPLITUDE_N,
+    TESTS,
+    SimulationConfig,
+)
+
+
+def preset(
+    scenario: str = DEFAULT_SCENARIO, test: int | None = None, controller: str = DEFAULT_CONTROLLER
+) -> SimulationConfig:
+    """The paper's set-up for a scenario, test and controller (docs/design.md §5).
+
+    test None is the scenario's default: Test 3 (5 N) of Scenario II, 1 of Scenario I.
+    """
+    if test is None:
+        test = DEFAULT_TEST if scenario == "II" else 1
+    if scenario not in SCENARIO_NAMES:
+        raise AfpInputError(
+            f"scenario {scenario!r} is unknown; use one of {', '.join(SCENARIO_NAMES)}"
+        )
+    if controller not in CONTROLLERS:
+        raise AfpInputError(
+            f"controller {controller!r} is unknown; use one of {', '.join(CONTROLLERS)}"
+        )
+    if scenario == "II" and test not in TESTS:
+        raise AfpInputError(f"test {test!r} is unknown for Scenario II; use 1, 2 or 3")
+    if scenario != "II" and test != 1:
+        which = "Scenario I has" if scenario == "I" else "a part's run has"
+        raise AfpInputError(
+            f"test {test!r}: {which} one test (1); the tests 1/2/3 are Scenario II's"
+        )
+    config = SimulationConfig()
+    config.controller.type = controller
+    if controller.startswith("pid-tuned"):
+        config.controller.pid.kp = list(TUNED_PID_GAINS["kp"])
+        config.controller.pid.ki = list(TUNED_PID_GAINS["ki"])
+    if controller == "pid-nn-lyapunov":
+        for label, constants in LYAPUNOV_NN.items():
+            nn = getattr(config.controller, label)
+            nn.update_rule = "lyapunov"
+            for name, value in constants.items():
+                setattr(nn, name, [float(value)] * len(nn.output_gain))
+    s = config.scenario
+    s.name = scenario
+    s.initial_offset = list(PAPER_INITIAL_OFFSET.get(scenario, PAPER_INITIAL_OFFSET["I"]))
+    if scenario == PART_SCENARIO:
+        # A user's part: its two middle courses, placed by the search, started as
+        # Scenario I starts (4.4 mm above the first course's start), no perturbation.
+        s.test = 1
+        s.courses = []
+        s.initial_offset = list(PAPER_INITIAL_OFFSET["I"])
+        s.perturbation.amplitude = 0.0
+        config.trajectory.touchdown_hold = 0.5
+        config.cell.part = PartConfig(stl="", collision_faces=BLADE_COLLISION_FACES)
+        config.cell.part.placement.auto = True
+    elif scenario == "I":
+        s.test = 1
+        s.courses = list(SCENARIO_COURSES)  # T1…T6, no perturbation
+        s.perturbation.amplitude = 0.0
+        # 4.4 mm from the start, not 0.17 m: a short wait at the touch-down stand-off.
+        config.trajectory.touchdown_hold = 0.5
+    else:
+        s.test = int(test)
+        s.courses = ["T1"]
+        s.perturbation.amplitude = TEST_AMPLITUDE_N[int(test)]
+    return config
+
+
+def with_overrides(config: SimulationConfig, **changes) -> SimulationConfig:
+    """A copy with top-level fields replaced (for sweeps in notebooks)."""
+    out = copy.deepcopy(config)
+    for name, value in changes.items():
+        if not any(f.name == name for f in dataclasses.fields(out)):
+            raise AfpInputError(f"{name} is not a SimulationConfig field")
+        setattr(out, name, value)
+    return out
