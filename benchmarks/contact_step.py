@@ -25,12 +25,7 @@ from pydrake.systems.analysis import Simulator
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from afp_drake.cell.plant import (  # noqa: E402
-    CellConfig,
-    PartConfig,
-    RollerConfig,
-    part_stl_path,  # noqa: E402
-)
+from afp_drake.cell.config import CellConfig, PartConfig, RollerConfig, part_stl_path
 from afp_drake.cell.press_rig import make_plate  # noqa: E402
 from afp_drake.cell.workpiece import (
     PartPlacement,  # noqa: E402

@@ -22,7 +22,8 @@ from pathlib import Path
 
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.plant import CellConfig, add_afp_cell
+from afp_drake.cell.config import CellConfig
+from afp_drake.cell.plant import add_afp_cell
 from afp_drake.cell.workpiece import BLADE_STL
 from afp_drake.paths import shapes
 from afp_drake.paths.mesh_io import load_part_mesh

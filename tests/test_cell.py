@@ -12,13 +12,9 @@ from pydrake.multibody.tree import (
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from afp_drake.cell.config import CellConfig, PartConfig, RollerConfig
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, FtSensorConfig, connect_ft_sensor
-from afp_drake.cell.plant import (
-    CellConfig,
-    PartConfig,
-    RollerConfig,
-    add_afp_cell,
-)
+from afp_drake.cell.plant import add_afp_cell
 from afp_drake.cell.press_rig import build_slider_press, roller_compression
 from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError

@@ -5,7 +5,7 @@ import numpy as np
 from conftest import cylinder_patch, save
 
 from afp_drake.cli import build_parser, main
-from afp_drake.sim.simulation import format_summary
+from afp_drake.sim.outputs import format_summary
 
 
 def test_units_mm_on_a_part_in_metres_points_at_the_units(tmp_path, capsys):

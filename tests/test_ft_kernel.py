@@ -11,8 +11,9 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
 from pydrake.systems.framework import DiagramBuilder
 
+from afp_drake.cell.config import CellConfig, PartConfig
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, FtSensorConfig
-from afp_drake.cell.plant import CellConfig, PartConfig, add_afp_cell
+from afp_drake.cell.plant import add_afp_cell
 
 
 @pytest.fixture(scope="module")

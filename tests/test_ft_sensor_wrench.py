@@ -11,13 +11,14 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from afp_drake.cell.config import CellConfig
 from afp_drake.cell.ft_sensor import (
     ForceTorqueSensor,
     FtSensorConfig,
     _cross,
     connect_ft_sensor,
 )
-from afp_drake.cell.plant import CellConfig, add_afp_cell
+from afp_drake.cell.plant import add_afp_cell
 from afp_drake.errors import AfpInputError
 
 #: A pose with every joint off zero, so that S, the head and world share no axis.

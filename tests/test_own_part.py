@@ -11,12 +11,14 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.plant import CellConfig, add_afp_cell
+from afp_drake.cell.config import CellConfig
+from afp_drake.cell.plant import add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.paths import shapes
 from afp_drake.paths.mesh_io import load_part_mesh
 from afp_drake.paths.toolpaths import plan_courses
-from afp_drake.planning.placement import FastIk, check_courses, choose_placement
+from afp_drake.planning.clearance import FastIk
+from afp_drake.planning.placement import check_courses, choose_placement
 from afp_drake.planning.reference import CoursePath
 from afp_drake.sim.presets import preset
 from afp_drake.sim.resolve import resolve_config, with_values
@@ -183,7 +185,7 @@ def test_all_courses_are_laid_in_the_parts_order(parts):
 
 
 def test_press_part_places_it_as_simulate_does_and_reaches_the_force(parts):
-    from afp_drake.cell.plant import PartConfig
+    from afp_drake.cell.config import PartConfig
     from afp_drake.sim.press import build_press_demo, part_press_point, run_press
 
     part, p_WQ, n_W, t_W, where = part_press_point(PartConfig(stl=str(parts["cylinder"])))
@@ -239,7 +241,7 @@ def test_a_placement_into_the_robots_base_is_refused(parts):
 
 
 def test_press_point_far_from_the_part_or_off_the_skin_is_refused(parts):
-    from afp_drake.cell.plant import PartConfig
+    from afp_drake.cell.config import PartConfig
     from afp_drake.sim.press import part_press_point
 
     part = PartConfig(stl=str(parts["cylinder"]))

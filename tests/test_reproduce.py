@@ -7,8 +7,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from afp_drake.studies import reproduce as reproduce_module
 from afp_drake.sim.plots import rmse_bars
+from afp_drake.studies import reproduce as reproduce_module
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,8 @@ def test_readme_claims_table_is_generated_from_the_committed_summaries():
     import json
     from pathlib import Path
 
-    from afp_drake.studies.claims import claims, claims_markdown, readme_block
+    from afp_drake.studies.claims import claims
+    from afp_drake.studies.claims_table import claims_markdown, readme_block
 
     root = Path(__file__).resolve().parents[1]
     rows = json.loads((root / "docs" / "reproduce_summaries.json").read_text())
@@ -134,8 +135,8 @@ def test_readme_claims_table_is_generated_from_the_committed_summaries():
 def test_claims_from_a_bad_summaries_file_is_one_clear_error(tmp_path, text, message):
     import argparse
 
-    from afp_drake.errors import AfpInputError
     from afp_drake.cli.claims import _run_cli
+    from afp_drake.errors import AfpInputError
 
     (tmp_path / "summaries.json").write_text(text)
     with pytest.raises(AfpInputError, match=message):

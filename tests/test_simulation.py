@@ -6,15 +6,16 @@ import json
 import numpy as np
 import pytest
 
-from afp_drake.cell.plant import part_stl_path
+from afp_drake.cell.config import part_stl_path
 from afp_drake.cli import main
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
 from afp_drake.sim.config import validate_config
 from afp_drake.sim.config_io import save_config
+from afp_drake.sim.outputs import format_summary
 from afp_drake.sim.presets import preset
 from afp_drake.sim.resolve import load_config
-from afp_drake.sim.simulation import format_summary, run_simulation
+from afp_drake.sim.simulation import run_simulation
 
 
 def short_scenario(controller: str, duration: float, amplitude: float = 0.0):

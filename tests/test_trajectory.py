@@ -6,7 +6,8 @@ from numpy.testing import assert_allclose
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.plant import CellConfig, add_afp_cell
+from afp_drake.cell.config import CellConfig
+from afp_drake.cell.plant import add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.reference import CoursePath, CourseSegment, Phase, quintic
 from afp_drake.planning.trajectory import TrajectoryConfig, build_reference, plan_afp_trajectory

@@ -25,14 +25,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from afp_drake.cell.config import PartConfig, RollerConfig
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, FtSensorConfig, connect_ft_sensor
-from afp_drake.cell.plant import (
-    PartConfig,
-    RollerConfig,
-    _distal_mass_properties,
-    add_afp_head,
-    add_rigid_part,
-)
+from afp_drake.cell.plant import _distal_mass_properties, add_afp_head, add_rigid_part
 from afp_drake.paths.mesh_io import load_part_mesh
 
 CARRIAGE_MASS = 0.5  # kg

@@ -8,7 +8,8 @@ import json
 from pathlib import Path
 
 from afp_drake.errors import AfpInputError
-from afp_drake.studies.claims import claims_markdown, update_readme, write_claims
+from afp_drake.studies.claims import write_claims
+from afp_drake.studies.claims_table import claims_markdown, update_readme
 
 
 def _run_cli(args: argparse.Namespace) -> int:

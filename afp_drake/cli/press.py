@@ -8,11 +8,7 @@ import sys
 import numpy as np
 
 from afp_drake import PROJECT_ROOT
-from afp_drake.cell.plant import (
-    PartConfig,
-    missing_part_message,
-    part_stl_path,
-)
+from afp_drake.cell.config import PartConfig, missing_part_message, part_stl_path
 from afp_drake.cell.press_rig import make_plate
 from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError

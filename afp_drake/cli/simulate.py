@@ -9,7 +9,8 @@ import numpy as np
 from afp_drake.cli.common import add_preset_arguments
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import PART_SCENARIO
-from afp_drake.sim.simulation import format_summary, run_simulation
+from afp_drake.sim.outputs import format_summary
+from afp_drake.sim.simulation import run_simulation
 
 
 def resolve_from_args(args: argparse.Namespace):

@@ -6,15 +6,12 @@ neural_net.py.
 from __future__ import annotations
 
 import math
-import operator
 from types import SimpleNamespace
-from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, State, ValueProducer
 
-from afp_drake.controllers import kernels
 from afp_drake.controllers import neural_net as nn
 from afp_drake.controllers._common import (
     USE_KERNELS,
@@ -24,37 +21,24 @@ from afp_drake.controllers._common import (
     as_time_step,
     as_vector,
 )
+from afp_drake.controllers.backprop_paths import (
+    DIVERGED,
+    MIN_DELTA_U,
+    N_SIGNAL_ROWS,
+    PLANT_SIGN,
+    PRIMED,
+    U_PREV,
+    U_PREV2,
+    CompiledPath,
+    ForwardPass,
+    OneChannelPath,
+)
 from afp_drake.errors import AfpInputError
 
 UPDATE_RULES = ("backprop", "lyapunov")
 
-# Rows of the "signals" state group, each holding one value per channel.
-_X_D_PREV, _X_PREV, _U_C_PREV, _U_PREV, _U_PREV2, _PLANT_SIGN, _DIVERGED, _PRIMED = range(8)
-_N_SIGNAL_ROWS = 8
-#: |u(t−ts) − u(t−2ts)| below which the plant-sign estimate keeps its last value.
-_MIN_DELTA_U = 1e-9
 
-
-class _ForwardPass(NamedTuple):
-    """One sample's forward pass, cached; the update reuses it."""
-
-    e: np.ndarray
-    x_aug: np.ndarray
-    h: np.ndarray
-    o: np.ndarray
-    tau: np.ndarray
-    u: np.ndarray
-    ok: np.ndarray
-    x_d: np.ndarray
-    x: np.ndarray
-    u_c: np.ndarray
-    weights: np.ndarray
-    signals: np.ndarray
-    primed: bool
-    params: SimpleNamespace  # the parameters the pass used (the update reads them here)
-
-
-class BackpropCompensator(ParameterizedSystem):
+class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
     """Neural compensation τ_nn added to a PID or PI command, learning online.
 
     One 9-3-1 network per channel (n channels: 6 joints for the position nets, 1 or 6 for
@@ -88,12 +72,10 @@ class BackpropCompensator(ParameterizedSystem):
     on 1 kg·m², α ≲ 0.05 for λ = 10 N·m; the paper's α = 0.5 needs λ ≲ 3 N·m there, and
     with α = 0.5, λ = 10 the loop rings (measured, tests/controllers). Scale α by 1/λ².
 
-    Implementation. With the backprop rule (default) the forward pass and the learning step
-    are two compiled kernels (kernels.nn_forward, kernels.nn_backprop_update), for any n.
-    compiled=False, and the Lyapunov rule, run the numpy reference: vectorised over
-    channels, or for one channel (n = 1, the task-mode force net) the same equations on
-    Python floats (neural_net.forward_one, layer_increments_one), where numpy's ~1 µs per
-    call would dominate.
+    Implementation. The numpy reference is here; with the backprop rule the forward pass
+    and the learning step run as two compiled kernels for any n, and for one channel
+    (n = 1, the task-mode force net) on Python floats, where numpy's ~1 µs per call would
+    dominate (backprop_paths.py: the same equations on the same state).
 
     Input ports:
         x_d (n): desired signal (rad for joints, N for force).
@@ -212,8 +194,8 @@ class BackpropCompensator(ParameterizedSystem):
         self._declare_parameter_cache()
 
         self._initial_weights = nn.initial_weights(n, seed, initial_output_layer)
-        self._initial_signals = np.zeros((_N_SIGNAL_ROWS, n))
-        self._initial_signals[_PLANT_SIGN] = plant_sign
+        self._initial_signals = np.zeros((N_SIGNAL_ROWS, n))
+        self._initial_signals[PLANT_SIGN] = plant_sign
         self._weights_index = self.DeclareDiscreteState(self._initial_weights.ravel())
         self._signals_index = self.DeclareDiscreteState(self._initial_signals.ravel())
 
@@ -281,30 +263,14 @@ class BackpropCompensator(ParameterizedSystem):
         # a fraction of numpy's per-call overhead; neural_net.py, "one channel").
         self._one_channel = n == 1
         one = self._one_channel
-        if self._compiled:
-            calcs = (
-                self._calc_forward_compiled,
-                self._calc_tau_nn_compiled,
-                self._calc_u_compiled,
-                self._calc_diverged_compiled,
-                self._update_compiled,
-            )
-        elif one:
-            calcs = (
-                self._calc_forward_one,
-                self._calc_tau_nn_one,
-                self._calc_u_one,
-                self._calc_diverged_one,
-                self._update_one,
-            )
-        else:
-            calcs = (
-                self._calc_forward,
-                self._calc_tau_nn,
-                self._calc_u,
-                self._calc_diverged,
-                self._update,
-            )
+        # The same five methods on each path: the compiled one (`_calc_forward_compiled`,
+        # …, backprop_paths.CompiledPath), the one-channel one (`…_one`, OneChannelPath)
+        # or the numpy reference here.
+        suffix = "_compiled" if self._compiled else "_one" if one else ""
+        calcs = [
+            getattr(self, name + suffix)
+            for name in ("_calc_forward", "_calc_tau_nn", "_calc_u", "_calc_diverged", "_update")
+        ]
         self._forward = self.DeclareCacheEntry(
             description="forward pass of all channels",
             value_producer=ValueProducer(allocate=lambda: Value[object](None), calc=calcs[0]),
@@ -350,74 +316,17 @@ class BackpropCompensator(ParameterizedSystem):
         p.ones = np.ones(self._n)
         p.all_true = np.ones(self._n, dtype=bool)
         p.all_true.flags.writeable = False
-        # Floats for the one-channel path.
-        p.scale_list = p.scale_aug[:, 0].tolist()
-        p.gain_float = float(p.output_gain[0])
-        p.plant_sign_float = float(p.plant_sign[0])
         if self._update_rule == "backprop":
             slope = 2.0 if self._activation == "bipolar" else 1.0  # dτ/dr = slope·λ·o(1 − o)
             p.rate_slope = slope * p.learning_rate * p.output_gain
-            p.rate_slope_float = float(p.rate_slope[0])
-        else:
-            p.sliding_gain_float = float(p.sliding_gain[0])
-            p.gain_hidden_float = float(p.gain_hidden[0])
-            p.gain_output_float = float(p.gain_output[0])
-            p.leakage_float = float(p.leakage[0])
         p.zeros = np.zeros(self._n)
         p.weight_bound_value = float(p.weight_bound[0])
-        p.error_clip_float = float(p.error_clip[0])
         p.clips_error = bool(np.isfinite(p.error_clip).any())  # skip a clip that cannot bind
         p.frozen = bool(p.learning_frozen[0] > 0.5)
         p.estimating = bool(p.estimate_plant_sign[0] > 0.5)
-        if self._compiled:  # the kernels' layouts (kernels.py)
-            p.scale_flat = np.ascontiguousarray(p.scale_aug[:, 0])
-            p.chan = np.vstack((p.output_gain, p.rate_slope, p.error_clip, p.plant_sign))
-            p.bipolar = self._activation == "bipolar"
-
-    # --- the compiled path (kernels.nn_forward, kernels.nn_backprop_update) --------------
-    def _calc_forward_compiled(self, context: Context, value) -> None:
-        p = self._params(context)
-        x_d = self._x_d.Eval(context)
-        x = self._x.Eval(context)
-        u_c = self._u_c.Eval(context)
-        weights = context.get_discrete_state(self._weights_index).get_value()
-        signals = context.get_discrete_state(self._signals_index).get_value()
-        buffer = kernels.nn_forward(weights, signals, x_d, x, u_c, p.scale_flat, p.chan, p.bipolar)
-        # weights and signals are views of this sample's state, which the update (same
-        # sample, same state) reads too.
-        value.set_value((buffer, x_d, x, u_c, p, weights, signals))
-
-    def _calc_tau_nn_compiled(self, context: Context, output) -> None:
-        output.SetFromVector(self._forward.Eval(context)[0][:, kernels.FW_TAU])
-
-    def _calc_u_compiled(self, context: Context, output) -> None:
-        output.SetFromVector(self._forward.Eval(context)[0][:, kernels.FW_U])
-
-    def _calc_diverged_compiled(self, context: Context, output) -> None:
-        output.SetFromVector(1.0 - self._forward.Eval(context)[0][:, kernels.FW_OK])
-
-    def _update_compiled(self, context: Context, state: State) -> None:
-        buffer, x_d, x, u_c, p, weights, signals = self._forward.Eval(context)
-        learning = not p.frozen and (
-            not self._learning_enabled.HasValue(context)
-            or self._learning_enabled.Eval(context)[0] > 0.5
-        )
-        out = kernels.nn_backprop_update(
-            weights,
-            signals,
-            buffer,
-            x_d,
-            x,
-            u_c,
-            p.chan,
-            p.weight_bound_value,
-            learning,
-            p.estimating,
-        )
-        n_weights = self._n * nn.N_WEIGHTS
-        if out[-1] > 0.5:
-            state.get_mutable_discrete_state(self._weights_index).set_value(out[:n_weights])
-        state.get_mutable_discrete_state(self._signals_index).set_value(out[n_weights:-1])
+        self._prepare_one(p)
+        if self._compiled:
+            self._prepare_compiled(p)
 
     def _calc_forward(self, context: Context, value) -> None:
         p = self._params(context)
@@ -429,11 +338,11 @@ class BackpropCompensator(ParameterizedSystem):
         x = self._x.Eval(context)
         u_c = self._u_c.Eval(context)
         e = x_d - x
-        primed = signals[_PRIMED * n] > 0.5
+        primed = signals[PRIMED * n] > 0.5
         # The raw inputs in the paper's order (INPUT_NAMES), then the bias input; before
         # the first update there is no history, and it is taken as steady.
         if primed:
-            delayed = signals[: (_U_PREV2 + 1) * n]
+            delayed = signals[: (U_PREV2 + 1) * n]
             pieces = (x_d, delayed[:n], x, delayed[n : 2 * n], u_c, delayed[2 * n :], e, p.ones)
         else:
             pieces = (x_d, x_d, x, x, u_c, u_c, u_c, u_c, e, p.ones)
@@ -441,14 +350,14 @@ class BackpropCompensator(ParameterizedSystem):
         h, o, tau = nn.forward(weights, x_aug, p.output_gain, self._activation)
         # Guard: a non-finite input makes x_aug's row sum non-finite, a NaN weight makes tau
         # NaN (an infinite or too large weight trips the weight bound at the update).
-        diverged = signals[_DIVERGED * n : (_DIVERGED + 1) * n]
+        diverged = signals[DIVERGED * n : (DIVERGED + 1) * n]
         if math.isfinite(x_aug.sum() + tau.sum()) and not diverged.any():
             ok = p.all_true
         else:  # find the channels at fault
             ok = np.isfinite(x_aug.sum(axis=1) + tau) & (diverged < 0.5)
             tau = np.where(ok, tau, 0.0)
         value.set_value(
-            _ForwardPass(
+            ForwardPass(
                 e, x_aug, h, o, tau, u_c + tau, ok, x_d, x, u_c, weights, signals, primed, p
             )
         )
@@ -473,13 +382,13 @@ class BackpropCompensator(ParameterizedSystem):
         n = self._n
         signals = fw.signals
         e_prev = signals[:n] - signals[n : 2 * n] if fw.primed else fw.e  # x_d − x at t − t_s
-        u_prev = signals[_U_PREV * n : (_U_PREV + 1) * n] if fw.primed else fw.u_c
+        u_prev = signals[U_PREV * n : (U_PREV + 1) * n] if fw.primed else fw.u_c
 
         if p.estimating:  # ĝ = sign(−Δe/Δu) (docs/design.md §3), the last value kept when Δu ≈ 0
-            delta_u = u_prev - signals[_U_PREV2 * n : (_U_PREV2 + 1) * n]
+            delta_u = u_prev - signals[U_PREV2 * n : (U_PREV2 + 1) * n]
             estimate = np.sign(e_prev - fw.e) * np.sign(delta_u)
-            held = signals[_PLANT_SIGN * n : (_PLANT_SIGN + 1) * n]
-            plant_sign = np.where(np.abs(delta_u) > _MIN_DELTA_U, estimate, held)
+            held = signals[PLANT_SIGN * n : (PLANT_SIGN + 1) * n]
+            plant_sign = np.where(np.abs(delta_u) > MIN_DELTA_U, estimate, held)
         else:
             plant_sign = p.plant_sign
 
@@ -527,102 +436,6 @@ class BackpropCompensator(ParameterizedSystem):
         )
         state.get_mutable_discrete_state(self._signals_index).set_value(new_signals)
 
-    # --- the same for one channel, on floats (n = 1) -------------------------------------
-    def _calc_forward_one(self, context: Context, value) -> None:
-        p = self._params(context)
-        weights = context.get_discrete_state(self._weights_index).get_value().tolist()
-        signals = context.get_discrete_state(self._signals_index).get_value().tolist()
-        x_d = self._x_d.Eval(context)[0]
-        x = self._x.Eval(context)[0]
-        u_c = self._u_c.Eval(context)[0]
-        e = x_d - x
-        primed = signals[_PRIMED] > 0.5
-        if primed:
-            raw = (
-                x_d,
-                signals[_X_D_PREV],
-                x,
-                signals[_X_PREV],
-                u_c,
-                signals[_U_C_PREV],
-                signals[_U_PREV],
-                signals[_U_PREV2],
-                e,
-                1.0,
-            )
-        else:
-            raw = (x_d, x_d, x, x, u_c, u_c, u_c, u_c, e, 1.0)
-        x_aug = list(map(operator.mul, raw, p.scale_list))
-        h, o, tau = nn.forward_one(weights, x_aug, p.gain_float, self._activation)
-        ok = math.isfinite(sum(x_aug) + tau) and signals[_DIVERGED] < 0.5
-        if not ok:
-            tau = 0.0
-        value.set_value(
-            _ForwardPass(
-                e, x_aug, h, o, tau, u_c + tau, ok, x_d, x, u_c, weights, signals, primed, p
-            )
-        )
-
-    def _calc_tau_nn_one(self, context: Context, output) -> None:
-        output.SetAtIndex(0, self._forward.Eval(context).tau)
-
-    def _calc_u_one(self, context: Context, output) -> None:
-        output.SetAtIndex(0, self._forward.Eval(context).u)
-
-    def _calc_diverged_one(self, context: Context, output) -> None:
-        output.SetAtIndex(0, 0.0 if self._forward.Eval(context).ok else 1.0)
-
-    def _update_one(self, context: Context, state: State) -> None:
-        fw = self._forward.Eval(context)
-        p = fw.params
-        signals = fw.signals
-        e_prev = signals[_X_D_PREV] - signals[_X_PREV] if fw.primed else fw.e
-        u_prev = signals[_U_PREV] if fw.primed else fw.u_c
-        plant_sign = p.plant_sign_float
-        if p.estimating:
-            delta_u = u_prev - signals[_U_PREV2]
-            if abs(delta_u) > _MIN_DELTA_U:
-                plant_sign = float(np.sign(e_prev - fw.e) * np.sign(delta_u))
-            else:
-                plant_sign = signals[_PLANT_SIGN]
-        ok = fw.ok
-        learning = not p.frozen and (
-            not self._learning_enabled.HasValue(context)
-            or self._learning_enabled.Eval(context)[0] > 0.5
-        )
-        if learning and ok:
-            w = fw.weights
-            if self._update_rule == "backprop":
-                # δ_o of eq. (28) with α folded in, as in neural_net.backprop_increment.
-                e_learn = min(max(fw.e, -p.error_clip_float), p.error_clip_float)
-                delta_out = p.rate_slope_float * e_learn * plant_sign * fw.o * (1.0 - fw.o)
-                increment = nn.layer_increments_one(w, fw.x_aug, fw.h, delta_out)
-                learned = list(map(operator.add, w, increment))
-            else:
-                s = (fw.e - e_prev) / self._time_step + p.sliding_gain_float * fw.e
-                if p.clips_error:
-                    s_max = p.sliding_gain_float * p.error_clip_float
-                    s = min(max(s, -s_max), s_max)
-                increment = nn.layer_increments_one(w, fw.x_aug, fw.h, plant_sign * s)
-                leak = p.leakage_float * abs(s)
-                k_hidden = self._time_step * p.gain_hidden_float
-                k_output = self._time_step * p.gain_output_float
-                cut = nn.N_WEIGHTS - nn.N_HIDDEN - 1
-                learned = [
-                    wi + k_hidden * (di - leak * wi)
-                    for wi, di in zip(w[:cut], increment[:cut], strict=True)
-                ]
-                learned += [
-                    wi + k_output * (di - leak * wi)
-                    for wi, di in zip(w[cut:], increment[cut:], strict=True)
-                ]
-            ok = math.isfinite(sum(learned)) and max(map(abs, learned)) <= p.weight_bound_value
-            if ok:
-                state.get_mutable_discrete_state(self._weights_index).set_value(learned)
-        state.get_mutable_discrete_state(self._signals_index).set_value(
-            [fw.x_d, fw.x, fw.u_c, fw.u, u_prev, plant_sign, 0.0 if ok else 1.0, 1.0]
-        )
-
     # --- inspection and reset ----------------------------------------------------------
     def initial_weights(self) -> np.ndarray:
         """The seeded initial weight pattern, (n, 34), layout in neural_net.py."""
@@ -647,7 +460,7 @@ class BackpropCompensator(ParameterizedSystem):
         """The delayed signals and flags in `context`, by name (each (n,))."""
         own = self._own_context(context)
         rows = (
-            own.get_discrete_state(self._signals_index).get_value().reshape(_N_SIGNAL_ROWS, self._n)
+            own.get_discrete_state(self._signals_index).get_value().reshape(N_SIGNAL_ROWS, self._n)
         )
         names = (
             "x_d_prev",

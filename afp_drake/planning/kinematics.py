@@ -1,5 +1,5 @@
-"""Tool-pose kinematics: the roller contact frame C against a surface, and inverse
-kinematics for it with Drake's `InverseKinematics`.
+"""Tool-pose kinematics: the roller contact frame C against a surface (its inverse
+kinematics is `ik.py`).
 
 Convention (docs/design.md §4): C's z axis runs along the tool axis *into* the part, i.e. along the
 inward surface normal −n (n points out of the part, towards the tool); C's x axis is the
@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame
-from pydrake.solvers import Solve
 
 from afp_drake.errors import AfpInputError
 
@@ -44,42 +42,6 @@ def joint_bounds(plant: MultibodyPlant, margin: float = JOINT_LIMIT_MARGIN):
     lower = plant.GetPositionLowerLimits() + margin
     upper = plant.GetPositionUpperLimits() - margin
     return lower, upper
-
-
-def solve_tool_pose(
-    plant: MultibodyPlant,
-    frame_C: Frame,
-    X_WC: RigidTransform,
-    q_seed: np.ndarray,
-    position_tolerance: float = 1e-6,
-    angle_tolerance: float = 1e-4,
-    margin: float = JOINT_LIMIT_MARGIN,
-) -> tuple[np.ndarray, bool]:
-    """One IK solve for the pose X_WC of frame C, staying near `q_seed`.
-
-    Returns (q, success). The cost ‖q − q_seed‖² keeps consecutive solves on one branch.
-    """
-    ik = InverseKinematics(plant, with_joint_limits=False)
-    q = ik.q()
-    lower, upper = joint_bounds(plant, margin)
-    prog = ik.get_mutable_prog()
-    prog.AddBoundingBoxConstraint(lower, upper, q)
-    p = X_WC.translation()
-    ik.AddPositionConstraint(
-        frame_C,
-        np.zeros(3),
-        plant.world_frame(),
-        p - position_tolerance,
-        p + position_tolerance,
-    )
-    ik.AddOrientationConstraint(
-        frame_C, RotationMatrix(), plant.world_frame(), X_WC.rotation(), angle_tolerance
-    )
-    seed = np.clip(np.asarray(q_seed, dtype=float), lower, upper)
-    prog.AddQuadraticErrorCost(np.eye(len(seed)), seed, q)
-    prog.SetInitialGuess(q, seed)
-    result = Solve(prog)
-    return result.GetSolution(q), bool(result.is_success())
 
 
 def contact_frame_pose(

@@ -32,18 +32,17 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial import cKDTree
 
 from afp_drake.cell.plant import CellHandles
 from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import PartMesh
-from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN, solve_tool_pose
+from afp_drake.planning.clearance import GOOD_CLEARANCE_M, FastIk, part_points
+from afp_drake.planning.ik import ToolPoseIk, solve_tool_pose
+from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN
 from afp_drake.planning.reference import CoursePath, tool_rotation
-from afp_drake.planning.trajectory import _Ik
 
 #: Height above a course's ends (m) that is checked too: the planner's transfer clearance
 #: (trajectory.transfer_clearance), where the tool comes down and lifts off.
@@ -52,9 +51,9 @@ LIFT_M = 0.05
 #: (Distances are measured up to GOOD_CLEARANCE_M: a reported clearance of 36 mm means
 #: "at least 36 mm".)
 CLEARANCE_M = 0.010
-#: Comfortable joint margin and clearance, the scale of the placement score (the bundled
-#: blade's placement keeps 0.5 rad and 36 mm).
-GOOD_MARGIN_RAD, GOOD_CLEARANCE_M = 0.5, 0.036
+#: Comfortable joint margin, with clearance.GOOD_CLEARANCE_M the scale of the placement
+#: score (the bundled blade's placement keeps 0.5 rad and 36 mm).
+GOOD_MARGIN_RAD = 0.5
 #: Candidate placements: yaw of P about z_W (deg), distance of the courses' centre in
 #: front of the robot (x_W, m), height of their top (z_W, m).
 YAWS_DEG = (0.0, 90.0, 180.0, 270.0)
@@ -127,181 +126,6 @@ class PlacementChoice:
             f"dexterity ≥ {self.dexterity_m:.3f} m/rad; "
             f"{self.candidates} candidates in {self.wall_time_s:.1f} s)"
         )
-
-
-class FastIk:
-    """Damped-least-squares IK of the contact frame C on the plant's kinematics."""
-
-    def __init__(self, cell: CellHandles, margin: float = JOINT_LIMIT_MARGIN):
-        self.cell = cell
-        self.plant = cell.plant
-        self.frame_C = cell.contact_frame
-        self.world = self.plant.world_frame()
-        self.context = self.plant.CreateDefaultContext()
-        self.lower = self.plant.GetPositionLowerLimits()
-        self.upper = self.plant.GetPositionUpperLimits()
-        self.margin = margin
-        spheres = _link_spheres(cell)
-        self.sphere_centres = [(body, c.T) for body, c, _ in spheres]
-        self.radii = np.concatenate([r for _, _, r in spheres])
-        self.max_radius = float(self.radii.max())
-
-    def solve(
-        self,
-        X_WC: RigidTransform,
-        seed: np.ndarray,
-        iterations: int = 40,
-        position_tolerance: float = 1e-6,
-        angle_tolerance: float = 1e-5,
-    ):
-        """(q, converged): C at X_WC within the tolerances (m, rad), q within the limits."""
-        return self.solve_pose(
-            X_WC.translation(),
-            X_WC.rotation().matrix(),
-            seed,
-            iterations,
-            position_tolerance,
-            angle_tolerance,
-        )
-
-    def solve_pose(
-        self,
-        p_t: np.ndarray,
-        R_t: np.ndarray,
-        seed: np.ndarray,
-        iterations: int = 40,
-        position_tolerance: float = 1e-6,
-        angle_tolerance: float = 1e-5,
-    ):
-        """`solve` for C's position p_t and rotation matrix R_t in world."""
-        lower, upper = self.lower, self.upper
-        q = np.minimum(np.maximum(np.asarray(seed, dtype=float), lower), upper)
-        damped = 1e-4 * np.eye(6)
-        zero = np.zeros(3)
-        for k in range(iterations):
-            self.plant.SetPositions(self.context, q)
-            X = self.plant.CalcRelativeTransform(self.context, self.world, self.frame_C)
-            e_p = p_t - X.translation()
-            e_w = _rotation_vector(R_t @ X.rotation().matrix().T)
-            err_p, err_w = e_p @ e_p, e_w @ e_w
-            if err_p < position_tolerance**2 and err_w < angle_tolerance**2:
-                return q, True
-            if k >= 12 and err_p + 0.01 * err_w > 1e-6:
-                return q, False  # still a millimetre off after 12 steps: out of reach
-            J = self.plant.CalcJacobianSpatialVelocity(
-                self.context, JacobianWrtVariable.kV, self.frame_C, zero, self.world, self.world
-            )
-            dq = J.T @ np.linalg.solve(J @ J.T + damped, np.concatenate([e_w, e_p]))
-            step = np.abs(dq).max()
-            if step > 0.3:
-                dq *= 0.3 / step
-            q = np.minimum(np.maximum(q + dq, lower), upper)
-        return q, False
-
-    def dexterity(self, q: np.ndarray) -> float:
-        """Smallest singular value of C's translational Jacobian at q (m/rad): how well
-        the arm can move, and press, along its worst direction (0 at a singularity)."""
-        self.plant.SetPositions(self.context, q)
-        J = self.plant.CalcJacobianSpatialVelocity(
-            self.context, JacobianWrtVariable.kV, self.frame_C, np.zeros(3), self.world, self.world
-        )
-        return float(np.linalg.svd(J[3:], compute_uv=False)[-1])
-
-    def joint_margin(self, q: np.ndarray) -> float:
-        return float(np.min(np.minimum(q - self.lower, self.upper - q)))
-
-    def clearance(self, q: np.ndarray, tree: cKDTree, X_PW: RigidTransform) -> float:
-        """Smallest distance (m) from the links' and head's spheres to the part's points."""
-        self.plant.SetPositions(self.context, q)
-        centres = [
-            (X_PW @ self.plant.EvalBodyPoseInWorld(self.context, body)).multiply(c_B)
-            for body, c_B in self.sphere_centres
-        ]
-        # Farther than a comfortable clearance is as good as far: the bound makes the
-        # query cheap for the links away from the part.
-        bound = GOOD_CLEARANCE_M + self.max_radius
-        d, _ = tree.query(np.concatenate(centres, axis=1).T, distance_upper_bound=bound)
-        return float(np.min(np.minimum(d, bound) - self.radii))
-
-
-def _rotation_vector(R: np.ndarray) -> np.ndarray:
-    """The axis × angle of a rotation matrix (the log map), robust near 0."""
-    c = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0), 1.0)
-    angle = np.arccos(c)
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
-    s = float(np.sqrt(w @ w))
-    if s < 1e-12:
-        if c > 0:
-            return w
-        # a half turn: the axis from the symmetric part
-        axis = np.sqrt(np.maximum((np.diag(R) + 1.0) / 2.0, 0.0))
-        return np.pi * axis
-    return w * (angle / s)
-
-
-def _link_spheres(cell: CellHandles) -> list[tuple[object, np.ndarray, np.ndarray]]:
-    """Per arm / head body, spheres covering its collision geometries (the roller left
-    out: it touches the part by design), in the body frame."""
-    plant = cell.plant
-    inspector = cell.scene_graph.model_inspector()
-    out = []
-    instances = [m for m in (cell.arm, cell.head) if m is not None]
-    for instance in instances:
-        for index in plant.GetBodyIndices(instance):
-            body = plant.get_body(index)
-            centres, radii = [], []
-            for gid in plant.GetCollisionGeometriesForBody(body):
-                if "roller" in inspector.GetName(gid):
-                    continue
-                shape = inspector.GetShape(gid)
-                X_BG = inspector.GetPoseInFrame(gid)
-                c, r = _cover(shape)
-                centres += [X_BG.multiply(p) for p in c]
-                radii += r
-            if centres:
-                out.append((body, np.array(centres), np.array(radii)))
-    return out
-
-
-def _cover(shape) -> tuple[list[np.ndarray], list[float]]:
-    """Sphere centres and radii (geometry frame) enclosing a primitive."""
-    if isinstance(shape, Sphere):
-        return [np.zeros(3)], [shape.radius()]
-    if isinstance(shape, Cylinder):
-        r, h = shape.radius(), shape.length()
-        n = max(2, int(np.ceil(h / r)) + 1)
-        z = np.linspace(-h / 2, h / 2, n)
-        half = h / (n - 1) / 2
-        return [np.array([0, 0, zi]) for zi in z], [float(np.hypot(r, half))] * n
-    if isinstance(shape, Box):
-        size = np.array([shape.width(), shape.depth(), shape.height()])
-        return [np.zeros(3)], [float(np.linalg.norm(size) / 2)]
-    raise TypeError(f"no sphere cover for {type(shape).__name__}")
-
-
-def part_points(part: PartMesh, spacing: float = 0.005) -> np.ndarray:
-    """Points on the part's surface (part frame) no further apart than about `spacing`."""
-    mesh = part.mesh
-    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    tri = v[f]
-    edge = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
-    k = np.maximum(1, np.ceil(edge / spacing)).astype(int)
-    points = [v]
-    for n in np.unique(k):
-        sel = tri[k == n]
-        # barycentric grid of n subdivisions
-        ij = [(i, j) for i in range(n + 1) for j in range(n + 1 - i)]
-        w = np.array([(i / n, j / n, 1 - (i + j) / n) for i, j in ij])
-        points.append(np.einsum("kc,fcd->fkd", w, sel).reshape(-1, 3))
-    points = np.concatenate(points)
-    # Shared corners repeat (six times on a fine mesh): keep one point per millimetre cell,
-    # found by a 1-D key (np.unique over rows sorts lexicographically, ~10× slower).
-    cells = np.round(points / 1e-3).astype(np.int64)
-    cells -= cells.min(axis=0)
-    span = cells.max(axis=0) + 1
-    key = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
-    _, first = np.unique(key, return_index=True)
-    return points[np.sort(first)]
 
 
 def check_course(
@@ -429,7 +253,7 @@ def describe_problem(ik: FastIk, problem: CourseProblem, path: CoursePath, seed)
         return f"{problem.reason} ({what})"
     _, nn, tt = path.at(problem.s_m)
     p = np.asarray(problem.p_W)  # the failing point: on the course, or lifted above it
-    planner_ik = _Ik(ik.cell, ik.margin)  # the planner's measure of how far out of reach
+    planner_ik = ToolPoseIk(ik.cell, ik.margin)  # the planner's measure of how far out of reach
     dist = min(
         planner_ik.distance_out_of_reach(RigidTransform(tool_rotation(nn, tt, f), p), seed)
         for f in (False, True)

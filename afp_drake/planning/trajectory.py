@@ -21,18 +21,15 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.solvers import Solve
+from pydrake.math import RigidTransform
 from pydrake.trajectories import PiecewisePolynomial
 
 from afp_drake.cell.plant import CellHandles
 from afp_drake.errors import AfpInputError
+from afp_drake.planning.ik import ToolPoseIk, solve_tool_pose
 from afp_drake.planning.kinematics import (
     JOINT_LIMIT_MARGIN,
     Q_SEED_TOOL_DOWN,
-    joint_bounds,
-    solve_tool_pose,
 )
 from afp_drake.planning.reference import (
     CartesianReference,
@@ -243,90 +240,7 @@ def build_reference(
     return CartesianReference(segs)
 
 
-class _Ik:
-    """Drake InverseKinematics for C's pose, reused across solves (only bounds and the
-    seed change), with joint limits shrunk by the margin."""
-
-    def __init__(
-        self, cell: CellHandles, margin: float, position_tolerance=1e-7, angle_tolerance=1e-6
-    ):
-        self.plant = cell.plant
-        self.frame_C = cell.contact_frame
-        self.lower, self.upper = joint_bounds(self.plant, margin)
-        self.position_tolerance = position_tolerance
-        self.angle_tolerance = angle_tolerance
-        self.context = self.plant.CreateDefaultContext()
-        self.solves = 0
-        self.cell = cell
-        self._fast = None
-
-    def solve(self, X_WC: RigidTransform, seed: np.ndarray) -> tuple[np.ndarray, bool]:
-        ik = InverseKinematics(self.plant, self.context, with_joint_limits=False)
-        q = ik.q()
-        prog = ik.get_mutable_prog()
-        prog.AddBoundingBoxConstraint(self.lower, self.upper, q)
-        p = X_WC.translation()
-        tol = self.position_tolerance
-        ik.AddPositionConstraint(
-            self.frame_C, np.zeros(3), self.plant.world_frame(), p - tol, p + tol
-        )
-        ik.AddOrientationConstraint(
-            self.frame_C,
-            RotationMatrix(),
-            self.plant.world_frame(),
-            X_WC.rotation(),
-            self.angle_tolerance,
-        )
-        seed = np.clip(seed, self.lower, self.upper)
-        prog.AddQuadraticErrorCost(np.eye(len(seed)), seed, q)
-        prog.SetInitialGuess(q, seed)
-        result = Solve(prog)
-        self.solves += 1
-        if result.is_success():
-            return result.GetSolution(q), True
-        # Near a singular configuration (J1 and J6 parallel with the forearm roll J4 at
-        # zero, as over a concave mould in front of the robot) the solver can stop short
-        # from a seed a knot away; a damped-least-squares solve from the same seed, to
-        # the same tolerances and within the margin, decides before a point is called
-        # unreachable.
-        q_dls, ok = self._dls().solve(X_WC, seed, 60, self.position_tolerance, self.angle_tolerance)
-        ok = ok and bool(np.all(q_dls >= self.lower - 1e-9) and np.all(q_dls <= self.upper + 1e-9))
-        return (q_dls, True) if ok else (result.GetSolution(q), False)
-
-    def _dls(self):
-        if self._fast is None:
-            from afp_drake.planning.placement import FastIk
-
-            self._fast = FastIk(self.cell, 0.0)
-        return self._fast
-
-    def distance_out_of_reach(self, X_WC: RigidTransform, seed: np.ndarray) -> float:
-        """How far (m) the closest pose with the same tool orientation is from X_WC."""
-        ik = InverseKinematics(self.plant, with_joint_limits=False)
-        q = ik.q()
-        prog = ik.get_mutable_prog()
-        prog.AddBoundingBoxConstraint(self.lower, self.upper, q)
-        ik.AddOrientationConstraint(
-            self.frame_C, RotationMatrix(), self.plant.world_frame(), X_WC.rotation(), 1e-3
-        )
-        ik.AddPositionCost(
-            self.frame_C, np.zeros(3), self.plant.world_frame(), X_WC.translation(), np.eye(3)
-        )
-        prog.SetInitialGuess(q, np.clip(seed, self.lower, self.upper))
-        # The relaxed problem has no hard position constraint: its best point is the answer
-        # whether or not the solver calls the orientation tolerance met.
-        result = Solve(prog)
-        p = self.fk(result.GetSolution(q)).translation()
-        return float(np.linalg.norm(p - X_WC.translation()))
-
-    def fk(self, q: np.ndarray) -> RigidTransform:
-        self.plant.SetPositions(self.context, q)
-        return self.plant.CalcRelativeTransform(
-            self.context, self.plant.world_frame(), self.frame_C
-        )
-
-
-def _describe_unreachable(ik: _Ik, seg: Segment, t: float, X: RigidTransform, seed) -> str:
+def _describe_unreachable(ik: ToolPoseIk, seg: Segment, t: float, X: RigidTransform, seed) -> str:
     p = X.translation()
     dist = ik.distance_out_of_reach(X, seed)
     where = f"at t = {t:.3f} s ({seg.phase.name.lower()})"
@@ -375,7 +289,7 @@ def plan_joint_trajectory(
 ) -> JointTrajectory:
     """IK along the reference at knots, refined until FK(q_d) follows within tolerance."""
     t_wall = time.perf_counter()
-    ik = _Ik(cell, config.joint_margin)
+    ik = ToolPoseIk(cell, config.joint_margin)
     times: list[float] = []
     qs: list[np.ndarray] = []
     seed = np.asarray(q_start, dtype=float)
@@ -447,7 +361,7 @@ def choose_flips(
 ) -> tuple[list[bool], np.ndarray]:
     """Per course, the tool yaw (feed along +x_C or −x_C) reachable at its start nearest to
     the running seed; returns the flips and the IK solution at the first course start."""
-    ik = _Ik(cell, margin)
+    ik = ToolPoseIk(cell, margin)
     flips, q_first = [], None
     seed = np.asarray(q_seed, dtype=float)
     for path in paths:
@@ -499,7 +413,7 @@ def initial_configuration(
     """The robot configuration for an initial tool pose (same IK); clear error if none."""
     q, ok = solve_tool_pose(cell.plant, cell.contact_frame, X_WC, q_seed, 1e-7, 1e-6, margin)
     if not ok:
-        ik = _Ik(cell, margin)
+        ik = ToolPoseIk(cell, margin)
         dist = ik.distance_out_of_reach(X_WC, q_seed)
         raise AfpInputError(
             f"initial tool pose at {np.round(X_WC.translation(), 4).tolist()} m is not "

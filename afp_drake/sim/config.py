@@ -18,9 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from afp_drake.cell.disturbances import TowTensionConfig
-from afp_drake.cell.ft_sensor import FtSensorConfig
-from afp_drake.cell.plant import (
+from afp_drake.cell.config import (
     PROJECT_ROOT,
     CellConfig,
     PartConfig,
@@ -28,6 +26,8 @@ from afp_drake.cell.plant import (
     part_stl_path,
     validate_cell_config,
 )
+from afp_drake.cell.disturbances import TowTensionConfig
+from afp_drake.cell.ft_sensor import FtSensorConfig
 from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.controllers.config import ControllerConfig
 from afp_drake.errors import AfpInputError, check_vector

@@ -6,9 +6,7 @@ config = preset("II", test=3, controller="pid-nn")
 import copy
 import dataclasses
 
-from afp_drake.cell.plant import (
-    PartConfig,
-)
+from afp_drake.cell.config import PartConfig
 from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.controllers.config import CONTROLLERS, LYAPUNOV_NN, TUNED_PID_GAINS
 from afp_drake.errors import AfpInputError

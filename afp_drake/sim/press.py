@@ -31,19 +31,12 @@ from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
+from afp_drake.cell.config import CellConfig, PartConfig
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
-from afp_drake.cell.plant import (
-    CellConfig,
-    CellHandles,
-    PartConfig,
-    add_afp_cell,
-)
+from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.errors import AfpInputError
-from afp_drake.planning.kinematics import (
-    Q_SEED_TOOL_DOWN,
-    R_WC_from_normal_tangent,
-    solve_tool_pose,
-)
+from afp_drake.planning.ik import solve_tool_pose
+from afp_drake.planning.kinematics import Q_SEED_TOOL_DOWN, R_WC_from_normal_tangent
 
 
 @dataclass

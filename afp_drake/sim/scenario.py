@@ -24,7 +24,8 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.plant import CellHandles, add_afp_cell, part_stl_path
+from afp_drake.cell.config import part_stl_path
+from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.cell.press_rig import roller_compression
 from afp_drake.cell.workpiece import BLADE_STL, SCENARIO_COURSES, PartPlacement
 from afp_drake.errors import AfpInputError

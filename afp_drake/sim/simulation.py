@@ -1,4 +1,4 @@
-"""Headless (or Meshcat) simulation of one configuration, and the `simulate` command.
+"""Headless (or Meshcat) simulation of one configuration.
 
     result = run_simulation(preset("II", 3, "pid-nn"), out_dir="results/s2t3")
 
@@ -9,9 +9,7 @@ error, Ctrl-C), what was logged until then is still written, with the error in t
 summary, and the error is raised again.
 """
 
-import copy
 import dataclasses
-import json
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,13 +18,13 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from afp_drake.cell.plant import PROJECT_ROOT, part_stl_path
-from afp_drake.controllers.config import uses_nn
+from afp_drake.cell.config import part_stl_path
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
 from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.sim.metrics import RunSignals, summarize
+from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
 from afp_drake.sim.resolve import describe_config, dump_with_provenance
 from afp_drake.sim.scenario import resolve_placement
 
@@ -178,7 +176,7 @@ class AfpSimulation:
         visualizer = self.handles.visualizer
         if visualizer is not None and replay:
             visualizer.StartRecording(set_transforms_while_recording=False)
-        bar = _Progress(end, progress)
+        bar = Progress(end, progress)
         error: BaseException | None = None
         t_wall = time.perf_counter()
         t_start = self.context.get_time()
@@ -279,7 +277,7 @@ def run_simulation(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     if replay and meshcat is None:
-        meshcat = _start_meshcat(progress)
+        meshcat = start_meshcat(progress)
     sim = AfpSimulation(config, meshcat=meshcat)
     sim.handles.placement = choice
     if resolved is not None and choice is not None:  # the search's pose is an override
@@ -292,183 +290,15 @@ def run_simulation(
         resolved = dataclasses.replace(resolved, config=config, overrides=kept + found)
     resolved = resolved or describe_config(config)
     if out is not None:
-        resolved_portable = dataclasses.replace(resolved, config=_portable(config))
+        resolved_portable = dataclasses.replace(resolved, config=portable_config(config))
         (out / "config.yaml").write_text(dump_with_provenance(resolved_portable))
     result = sim.run(progress=progress, replay=replay)
     if out is not None:
         result.files["config"] = str(out / "config.yaml")
     result.summary.update(preset=resolved.label, overrides=list(resolved.overrides))
     result.out_dir = out
-    log, summary, handles = result.log, result.summary, sim.handles
     if out is not None:
-        if keep_log:
-            np.savez_compressed(out / "log.npz", **log)
-            result.files["log"] = str(out / "log.npz")
-        if figures and len(log["t"]) > 1:
-            from afp_drake.sim.plots import run_figures
-
-            result.files["figures"] = str(run_figures(log, handles, out / "figures"))
-        if handles.visualizer is not None and replay:
-            html = out / "replay.html"
-            html.write_text(replay_html(meshcat))
-            result.files["replay"] = str(html)
-        (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-        result.files["summary"] = str(out / "summary.json")
+        write_run_folder(result, out, keep_log, figures, meshcat if replay else None)
     if result.error is not None:
         raise result.error
     return result
-
-
-#: Opens Meshcat's control panel when the page loads, with the Animations folder (play,
-#: pause, time) open and the long Scene tree closed, so the controls are in view.
-_OPEN_CONTROLS = """<script>
-(function openControls(tries) {
-  if (typeof viewer === "undefined" || !viewer.gui || !viewer.animator) {
-    if (tries < 200) setTimeout(function () { openControls(tries + 1); }, 50);
-    return;
-  }
-  viewer.gui.open();
-  viewer.animator.folder.open();
-  var scene = viewer.gui.__folders && viewer.gui.__folders["Scene"];
-  if (scene) scene.close();
-})(0);
-</script>
-"""
-
-
-def replay_html(meshcat) -> str:
-    """The recording as one self-contained HTML page, its animation controls shown."""
-    page = meshcat.StaticHtml()
-    head, sep, tail = page.rpartition("</body>")
-    return head + _OPEN_CONTROLS + sep + tail if sep else page + _OPEN_CONTROLS
-
-
-def _portable(config: SimulationConfig) -> SimulationConfig:
-    """The config to save: a part found in the current directory gets its absolute path,
-    so that the saved file reruns from anywhere (the bundled blade stays project-relative)."""
-    stl = Path(config.cell.part.stl)
-    resolved = part_stl_path(config.cell.part)
-    if stl.is_absolute() or resolved == PROJECT_ROOT / stl:
-        return config
-    saved = copy.deepcopy(config)
-    saved.cell.part.stl = str(resolved.resolve())
-    return saved
-
-
-def _start_meshcat(announce: bool):
-    """A Meshcat server for the recording; its live URL said once, as what it is."""
-    import logging
-
-    from pydrake.geometry import StartMeshcat
-
-    drake_log = logging.getLogger("drake")
-    level = drake_log.level
-    drake_log.setLevel(logging.WARNING)  # Drake's own INFO line reads like the result
-    try:
-        meshcat = StartMeshcat()
-    finally:
-        drake_log.setLevel(level)
-    if announce:
-        print(
-            f"live view while it runs: {meshcat.web_url()} (the replay is saved as replay.html)",
-            file=sys.stderr,
-        )
-    return meshcat
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
-SUMMARY_LINES = (
-    ("rmse_xyz_m", "path RMSE in contact", 1e3, "mm"),
-    ("rmse_xyz_all_m", "path RMSE, whole run", 1e3, "mm"),
-    ("force_mean_n", "mean contact force", 1.0, "N"),
-    ("force_rmse_pct", "contact force RMSE", 1.0, "% of f_d"),
-    ("force_peak_n", "peak contact force", 1.0, "N"),
-    ("force_overshoot_pct", "contact force overshoot", 1.0, "% of f_d"),
-    ("pre_course_peak_n", "peak force before the course", 1.0, "N"),
-    ("sensor_force_mean_n", "mean F/T normal force", 1.0, "N"),
-    ("sensor_force_rmse_pct", "F/T force RMSE", 1.0, "% of f_d"),
-    ("phi_rms_deg", "tool angle |φ − 90°| RMS", 1.0, "°"),
-    ("settling_time_s", "settling time", 1.0, "s"),
-    ("torque_saturation_steps", "saturated steps", 1.0, ""),
-    ("contact_losses", "contact losses", 1.0, ""),
-    ("realtime_factor", "realtime factor", 1.0, ""),
-)
-
-
-def format_summary(summary: dict) -> str:
-    label = summary.get("preset") or (
-        f"Scenario {summary.get('scenario')} test {summary.get('test')}, "
-        f"{summary.get('controller')}"
-    )
-    lines = [f"{label}: {summary.get('sim_time_s', 0):.4g} s simulated"]
-    for line in summary.get("overrides", []):
-        lines.append(f"  override: {line}")
-    aliases = summary.get("course_aliases", {})
-    if summary.get("courses"):
-        named = [f"{c} ({aliases[c]})" if c in aliases else c for c in summary["courses"]]
-        lines.append(f"  courses planned: {', '.join(named)}")
-    part = summary.get("part")
-    if part:
-        how = "searched (--placement auto)" if part.get("placement") == "auto" else "as configured"
-        lines.append(
-            f"  part: {Path(part['stl']).name} at p_WP {np.round(part['p_WP'], 4).tolist()} m, "
-            f"yaw {part['rpy_WP_deg'][2]:g}°, {how}"
-        )
-    for skipped in summary.get("skipped_courses", []):
-        lines.append(f"  skipped: {skipped['message']}")
-    no_contact = summary.get("contact_phase_s", 1.0) == 0.0
-    for key, label, scale, unit in SUMMARY_LINES:
-        v = summary.get(key)
-        if v is None:
-            continue
-        if isinstance(v, float) and not np.isfinite(v):
-            if key == "settling_time_s":
-                why = "not settled"
-            else:
-                why = "n/a: no contact" if no_contact else "n/a"
-            lines.append(f"  {label:28s} {why:>10s}")
-        else:
-            lines.append(f"  {label:28s} {v * scale:10.4g} {unit}".rstrip())
-    if uses_nn(summary.get("controller", "")):
-        diverged = "yes" if summary.get("nn_diverged") else "no"
-        lines.append(f"  {'NN diverged':28s} {diverged:>10s}")
-    return "\n".join(lines)
-
-
-class _Progress:
-    """A one-line progress bar on stderr: simulated seconds and realtime factor."""
-
-    def __init__(self, total: float, enabled: bool):
-        self.total, self.enabled = total, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.last_line = -1.0
-
-    def update(self, t: float) -> None:
-        if not self.enabled:
-            return
-        wall = time.perf_counter() - self.t0
-        rtf = t / wall if wall > 0 else float("inf")
-        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        line = f"[{bar:<30}] {t:6.1f}/{self.total:.1f} s simulated, realtime factor {rtf:4.2f}"
-        if self.tty:
-            print("\r" + line, end="", file=sys.stderr, flush=True)
-        elif t - self.last_line >= max(self.total / 10, 1.0) or frac >= 1.0:
-            print(line, file=sys.stderr, flush=True)
-            self.last_line = t
-
-    def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr)

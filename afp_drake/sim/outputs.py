@@ -1,0 +1,191 @@
+"""What one run hands to the user: its result folder (docs/outputs.md), the summary's
+lines on the terminal, the replay page, a progress bar.
+
+    write_run_folder(result, out)   # log.npz, figures/, replay.html, summary.json
+    print(format_summary(result.summary))
+"""
+
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from afp_drake.cell.config import PROJECT_ROOT, part_stl_path
+from afp_drake.controllers.config import uses_nn
+from afp_drake.sim.config import SimulationConfig
+from afp_drake.sim.plots import run_figures
+
+#: Opens Meshcat's control panel when the page loads, with the Animations folder (play,
+#: pause, time) open and the long Scene tree closed, so the controls are in view.
+_OPEN_CONTROLS = """<script>
+(function openControls(tries) {
+  if (typeof viewer === "undefined" || !viewer.gui || !viewer.animator) {
+    if (tries < 200) setTimeout(function () { openControls(tries + 1); }, 50);
+    return;
+  }
+  viewer.gui.open();
+  viewer.animator.folder.open();
+  var scene = viewer.gui.__folders && viewer.gui.__folders["Scene"];
+  if (scene) scene.close();
+})(0);
+</script>
+"""
+
+
+def replay_html(meshcat) -> str:
+    """The recording as one self-contained HTML page, its animation controls shown."""
+    page = meshcat.StaticHtml()
+    head, sep, tail = page.rpartition("</body>")
+    return head + _OPEN_CONTROLS + sep + tail if sep else page + _OPEN_CONTROLS
+
+
+def portable_config(config: SimulationConfig) -> SimulationConfig:
+    """The config to save: a part found in the current directory gets its absolute path,
+    so that the saved file reruns from anywhere (the bundled blade stays project-relative)."""
+    stl = Path(config.cell.part.stl)
+    resolved = part_stl_path(config.cell.part)
+    if stl.is_absolute() or resolved == PROJECT_ROOT / stl:
+        return config
+    saved = copy.deepcopy(config)
+    saved.cell.part.stl = str(resolved.resolve())
+    return saved
+
+
+def start_meshcat(announce: bool):
+    """A Meshcat server for the recording; its live URL said once, as what it is."""
+    import logging
+
+    from pydrake.geometry import StartMeshcat
+
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)  # Drake's own INFO line reads like the result
+    try:
+        meshcat = StartMeshcat()
+    finally:
+        drake_log.setLevel(level)
+    if announce:
+        print(
+            f"live view while it runs: {meshcat.web_url()} (the replay is saved as replay.html)",
+            file=sys.stderr,
+        )
+    return meshcat
+
+
+def jsonable(value):
+    if isinstance(value, dict):
+        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+SUMMARY_LINES = (
+    ("rmse_xyz_m", "path RMSE in contact", 1e3, "mm"),
+    ("rmse_xyz_all_m", "path RMSE, whole run", 1e3, "mm"),
+    ("force_mean_n", "mean contact force", 1.0, "N"),
+    ("force_rmse_pct", "contact force RMSE", 1.0, "% of f_d"),
+    ("force_peak_n", "peak contact force", 1.0, "N"),
+    ("force_overshoot_pct", "contact force overshoot", 1.0, "% of f_d"),
+    ("pre_course_peak_n", "peak force before the course", 1.0, "N"),
+    ("sensor_force_mean_n", "mean F/T normal force", 1.0, "N"),
+    ("sensor_force_rmse_pct", "F/T force RMSE", 1.0, "% of f_d"),
+    ("phi_rms_deg", "tool angle |φ − 90°| RMS", 1.0, "°"),
+    ("settling_time_s", "settling time", 1.0, "s"),
+    ("torque_saturation_steps", "saturated steps", 1.0, ""),
+    ("contact_losses", "contact losses", 1.0, ""),
+    ("realtime_factor", "realtime factor", 1.0, ""),
+)
+
+
+def format_summary(summary: dict) -> str:
+    label = summary.get("preset") or (
+        f"Scenario {summary.get('scenario')} test {summary.get('test')}, "
+        f"{summary.get('controller')}"
+    )
+    lines = [f"{label}: {summary.get('sim_time_s', 0):.4g} s simulated"]
+    for line in summary.get("overrides", []):
+        lines.append(f"  override: {line}")
+    aliases = summary.get("course_aliases", {})
+    if summary.get("courses"):
+        named = [f"{c} ({aliases[c]})" if c in aliases else c for c in summary["courses"]]
+        lines.append(f"  courses planned: {', '.join(named)}")
+    part = summary.get("part")
+    if part:
+        how = "searched (--placement auto)" if part.get("placement") == "auto" else "as configured"
+        lines.append(
+            f"  part: {Path(part['stl']).name} at p_WP {np.round(part['p_WP'], 4).tolist()} m, "
+            f"yaw {part['rpy_WP_deg'][2]:g}°, {how}"
+        )
+    for skipped in summary.get("skipped_courses", []):
+        lines.append(f"  skipped: {skipped['message']}")
+    no_contact = summary.get("contact_phase_s", 1.0) == 0.0
+    for key, label, scale, unit in SUMMARY_LINES:
+        v = summary.get(key)
+        if v is None:
+            continue
+        if isinstance(v, float) and not np.isfinite(v):
+            if key == "settling_time_s":
+                why = "not settled"
+            else:
+                why = "n/a: no contact" if no_contact else "n/a"
+            lines.append(f"  {label:28s} {why:>10s}")
+        else:
+            lines.append(f"  {label:28s} {v * scale:10.4g} {unit}".rstrip())
+    if uses_nn(summary.get("controller", "")):
+        diverged = "yes" if summary.get("nn_diverged") else "no"
+        lines.append(f"  {'NN diverged':28s} {diverged:>10s}")
+    return "\n".join(lines)
+
+
+class Progress:
+    """A one-line progress bar on stderr: simulated seconds and realtime factor."""
+
+    def __init__(self, total: float, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.last_line = -1.0
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        wall = time.perf_counter() - self.t0
+        rtf = t / wall if wall > 0 else float("inf")
+        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        line = f"[{bar:<30}] {t:6.1f}/{self.total:.1f} s simulated, realtime factor {rtf:4.2f}"
+        if self.tty:
+            print("\r" + line, end="", file=sys.stderr, flush=True)
+        elif t - self.last_line >= max(self.total / 10, 1.0) or frac >= 1.0:
+            print(line, file=sys.stderr, flush=True)
+            self.last_line = t
+
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            print(file=sys.stderr)
+
+
+def write_run_folder(result, out: Path, keep_log=True, figures=True, meshcat=None) -> None:
+    """Writes the run's log.npz (if `keep_log`), figures/ (if `figures`), replay.html (of
+    `meshcat`'s recording, if given) and summary.json into `out`; records each in
+    `result.files`."""
+    log, summary, handles = result.log, result.summary, result.handles
+    if keep_log:
+        np.savez_compressed(out / "log.npz", **log)
+        result.files["log"] = str(out / "log.npz")
+    if figures and len(log["t"]) > 1:
+        result.files["figures"] = str(run_figures(log, handles, out / "figures"))
+    if meshcat is not None and handles.visualizer is not None:
+        html = out / "replay.html"
+        html.write_text(replay_html(meshcat))
+        result.files["replay"] = str(html)
+    (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
+    result.files["summary"] = str(out / "summary.json")
