@@ -7,8 +7,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from afp_drake.sim.plots import rmse_bars
 from afp_drake.studies import reproduce as reproduce_module
+from afp_drake.studies.paper_figures import rmse_bars
 
 
 @pytest.fixture(scope="module")
@@ -49,17 +49,17 @@ def test_reproduce_writes_the_table_and_the_figures(short_reproduce):
 def test_rmse_bars_axis_is_never_inverted(tmp_path, monkeypatch, values):
     """With no run in contact (e.g. reproduce --duration 1) the figure says so on a
     linear axis; with values, a log axis from below the smallest bar, bottom < top."""
-    import afp_drake.sim.plots as plots
+    import afp_drake.studies.paper_figures as figures
 
     saved = {}
-    real_save = plots._save
+    real_save = figures.save_figure
 
     def capture(fig, path):
         saved["ax"] = fig.axes[0]
         saved["scale"], saved["ylim"] = fig.axes[0].get_yscale(), fig.axes[0].get_ylim()
         real_save(fig, path)
 
-    monkeypatch.setattr(plots, "_save", capture)
+    monkeypatch.setattr(figures, "save_figure", capture)
     rows = [
         {"scenario": "II", "test": k, "controller": c, "rmse_xyz_m": v}
         for (k, c), v in zip(

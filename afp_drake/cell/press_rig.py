@@ -12,6 +12,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import trimesh
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import (
@@ -46,7 +47,6 @@ class PressRig:
 
 def make_plate(path: str | Path, size=(0.30, 0.30, 0.02)) -> Path:
     """A flat plate with its top face at z = 0 of its own frame."""
-    import trimesh
 
     plate = trimesh.creation.box(size)
     plate.apply_translation([0.0, 0.0, -size[2] / 2])

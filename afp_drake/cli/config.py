@@ -4,12 +4,12 @@ and default."""
 from __future__ import annotations
 
 from afp_drake.cli.common import add_preset_arguments
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import resolve_config
 from afp_drake.sim.schema import annotated_yaml
 
 
 def _run_cli(args) -> int:
-    from afp_drake.sim.presets import preset
-    from afp_drake.sim.resolve import resolve_config
 
     resolved = resolve_config(
         args.scenario, args.test, args.controller, args.config or None, None, args.set or ()

@@ -10,12 +10,12 @@ from afp_drake.cli.common import add_preset_arguments
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import PART_SCENARIO
 from afp_drake.sim.outputs import format_summary
+from afp_drake.sim.resolve import resolve_config
 from afp_drake.sim.simulation import run_simulation
 
 
 def resolve_from_args(args: argparse.Namespace):
     """The run's configuration from `simulate`'s arguments (afp_drake.sim.resolve)."""
-    from afp_drake.sim.resolve import resolve_config
 
     flags, names = {}, {}
 

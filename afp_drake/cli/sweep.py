@@ -8,11 +8,11 @@ from pathlib import Path
 
 from afp_drake.cli.common import add_executor_arguments, add_preset_arguments
 from afp_drake.errors import AfpInputError
+from afp_drake.sim.resolve import resolve_config
 from afp_drake.studies.sweep import parse_grid, sweep
 
 
 def _run_cli(args: argparse.Namespace) -> int:
-    from afp_drake.sim.resolve import resolve_config
 
     resolved = resolve_config(
         args.scenario, args.test, args.controller, args.config or None, None, args.set or ()

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from afp_drake import PROJECT_ROOT
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_repair import repair_mesh
 
@@ -229,7 +230,6 @@ def obj_for_drake(part: PartMesh, cache_dir: str | Path | None = None) -> Path:
 
     The file name is a hash of the geometry, so repeated runs reuse it.
     """
-    from afp_drake import PROJECT_ROOT
 
     cache = Path(cache_dir) if cache_dir is not None else PROJECT_ROOT / "cache" / "meshes"
     cache.mkdir(parents=True, exist_ok=True)
@@ -291,7 +291,6 @@ def layer_vtk_for_drake(
     surface; the middle vertices are the layer's interior, where Drake's pressure field
     (E times the distance to the boundary over its largest value) reaches E.
     """
-    from afp_drake import PROJECT_ROOT
 
     mesh = part.mesh
     up = np.flatnonzero(mesh.face_normals[:, 2] >= min_cos_z)

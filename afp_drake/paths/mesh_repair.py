@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from afp_drake.errors import AfpInputError
 
@@ -103,8 +105,6 @@ def orient_faces(mesh: trimesh.Trimesh, facing: np.ndarray | None = None) -> dic
         (non-orientable pieces), non-manifold and boundary edges, and whether the result
         is watertight (every edge shared by two consistently wound faces).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order, connected_components
 
     faces = np.asarray(mesh.faces, dtype=np.int64).copy()
     n_f = len(faces)

@@ -31,6 +31,7 @@ from afp_drake.cell.ft_sensor import FtSensorConfig
 from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.controllers.config import ControllerConfig
 from afp_drake.errors import AfpInputError, check_vector
+from afp_drake.paths.toolpaths import ToolpathParams
 from afp_drake.planning.trajectory import TrajectoryConfig
 
 SCENARIOS = ("I", "II")
@@ -98,7 +99,6 @@ class ToolpathConfig:
     max_tilt_deg: float = 60.0  # deg: faces tilted further from the tool are not laid
 
     def params(self):
-        from afp_drake.paths.toolpaths import ToolpathParams
 
         return ToolpathParams(
             spacing=float(self.spacing),

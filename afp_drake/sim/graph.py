@@ -18,6 +18,7 @@ import re
 from pathlib import Path
 
 from afp_drake.errors import AfpInputError
+from afp_drake.sim.diagram import build_afp_diagram
 
 _NODE = re.compile(r"^(s\d+) \[shape=none.*?^>\];", re.S | re.M)
 _EDGE = re.compile(
@@ -66,7 +67,7 @@ def svg_structure(svg: str) -> tuple[set[str], set[str]]:
 
 def render_svg(dot: str) -> str:
     """SVG text from Graphviz's `dot` (through pydot)."""
-    import pydot
+    import pydot  # heavy and optional: only drawing an SVG needs it (and Graphviz)
 
     (graph,) = pydot.graph_from_dot_data(dot)
     try:
@@ -80,7 +81,6 @@ def render_svg(dot: str) -> str:
 
 def write_diagram(config, out: str | Path) -> Path:
     """Builds the run's diagram for `config` and writes it to `out` (.svg or .dot)."""
-    from afp_drake.sim.diagram import build_afp_diagram
 
     out = Path(out)
     if out.suffix not in (".svg", ".dot"):

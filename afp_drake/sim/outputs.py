@@ -7,11 +7,13 @@ lines on the terminal, the replay page, a progress bar.
 
 import copy
 import json
+import logging
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import StartMeshcat
 
 from afp_drake.cell.config import PROJECT_ROOT, part_stl_path
 from afp_drake.controllers.config import uses_nn
@@ -56,10 +58,6 @@ def portable_config(config: SimulationConfig) -> SimulationConfig:
 
 def start_meshcat(announce: bool):
     """A Meshcat server for the recording; its live URL said once, as what it is."""
-    import logging
-
-    from pydrake.geometry import StartMeshcat
-
     drake_log = logging.getLogger("drake")
     level = drake_log.level
     drake_log.setLevel(logging.WARNING)  # Drake's own INFO line reads like the result

@@ -1,5 +1,5 @@
-"""Figures like the paper's (Figures 10-25): path, tracking, joints, speed, φ, force,
-torques, NN weights, and the RMSE bar chart of `reproduce`."""
+"""One run's figures, like the paper's (Figures 10-24): path, tracking, joints, speed, φ,
+force, torques, NN weights (the study's figures: studies/paper_figures.py)."""
 
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +43,7 @@ def _zoom_limits(values: np.ndarray, pad: float = 0.15) -> tuple[float, float] |
     return lo - pad * span, hi + pad * span
 
 
-def _save(fig, path: Path) -> None:
+def save_figure(fig, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")  # keeps legends outside the axes
     plt.close(fig)
@@ -111,7 +111,7 @@ def _figure_path_3d(d: _RunSignals, log: dict, handles, out: Path) -> None:
     ax.set_zlabel("z (mm)")
     ax.set_title(d.label)
     ax.legend(loc="upper right")
-    _save(fig, out / "path_3d.png")
+    save_figure(fig, out / "path_3d.png")
 
 
 def _figure_tracking(d: _RunSignals, log: dict, handles, out: Path) -> None:
@@ -140,7 +140,7 @@ def _figure_tracking(d: _RunSignals, log: dict, handles, out: Path) -> None:
     for a in axes[-1]:
         a.set_xlabel("time (s)")
     fig.suptitle(d.label)
-    _save(fig, out / "tracking_xyz.png")
+    save_figure(fig, out / "tracking_xyz.png")
 
 
 def _figure_joints(d: _RunSignals, log: dict, handles, out: Path) -> None:
@@ -161,7 +161,7 @@ def _figure_joints(d: _RunSignals, log: dict, handles, out: Path) -> None:
     for ax in axes:
         shade_contact(ax, d)
     fig.suptitle(d.label)
-    _save(fig, out / "joints.png")
+    save_figure(fig, out / "joints.png")
 
 
 def _figure_tool_speed(d: _RunSignals, log: dict, handles, out: Path) -> None:
@@ -176,7 +176,7 @@ def _figure_tool_speed(d: _RunSignals, log: dict, handles, out: Path) -> None:
     ax.set_ylabel("speed (mm/s)")
     ax.legend(loc="upper right")
     ax.set_title(f"tool speed (paper Figure 13), {d.label}")
-    _save(fig, out / "tool_speed.png")
+    save_figure(fig, out / "tool_speed.png")
 
 
 def _figure_phi_force(d: _RunSignals, log: dict, handles, out: Path) -> None:
@@ -209,7 +209,7 @@ def _figure_phi_force(d: _RunSignals, log: dict, handles, out: Path) -> None:
         shade_contact(ax, d)
         ax.legend(loc="lower right", fontsize=8)
     fig.suptitle(d.label)
-    _save(fig, out / "phi_force.png")
+    save_figure(fig, out / "phi_force.png")
 
 
 def _figure_torques(d: _RunSignals, log: dict, handles, out: Path) -> None:
@@ -221,7 +221,7 @@ def _figure_torques(d: _RunSignals, log: dict, handles, out: Path) -> None:
     ax.set_ylabel("τ (N·m)")
     ax.legend(ncol=1, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"joint torques (paper Figure 15), {d.label}")
-    _save(fig, out / "torques.png")
+    save_figure(fig, out / "torques.png")
 
 
 def _figure_nn(d: _RunSignals, log: dict, handles, out: Path) -> None:
@@ -249,126 +249,7 @@ def _figure_nn(d: _RunSignals, log: dict, handles, out: Path) -> None:
     for a in axes[-1]:
         a.set_xlabel("time (s)")
     fig.suptitle(f"NN compensators: weight norms and outputs, {d.label}")
-    _save(fig, out / "nn.png")
-
-
-#: The paper's PID+NN path RMSE without perturbation (its §5.3: 0.02573 cm).
-PAPER_PID_NN_RMSE_MM = 0.2573
-#: Figure labels and colours of the controller presets, in the order figures show them.
-CONTROLLER_LABEL = {
-    "pid": "PID/PI",
-    "pid-nn": "PID/PI + NN",
-    "pid-tuned": "PID/PI tuned",
-    "pid-tuned-nn": "PID/PI tuned + NN",
-}
-CONTROLLER_COLOR = {
-    "pid": "tab:orange",
-    "pid-nn": "tab:blue",
-    "pid-tuned": "tab:brown",
-    "pid-tuned-nn": "tab:cyan",
-}
-
-
-def rmse_bars(rows: list[dict], path: str | Path) -> Path:
-    """Figure 25: RMSE of PID vs PID+NN for Scenario II tests 1-3."""
-    tests = sorted({r["test"] for r in rows if r["scenario"] == "II"})
-    present = {r["controller"] for r in rows}
-    controllers = [c for c in CONTROLLER_LABEL if c in present] or ["pid", "pid-nn"]
-    colors = {1: "tab:green", 2: "tab:orange", 3: "tab:red"}
-    fig, ax = plt.subplots(figsize=(3.5 + 1.75 * len(controllers), 4))
-    width = 0.25
-    for k, test in enumerate(tests):
-        values = []
-        for ctrl in controllers:
-            match = [
-                r
-                for r in rows
-                if r["scenario"] == "II" and r["test"] == test and r["controller"] == ctrl
-            ]
-            values.append(match[0]["rmse_xyz_m"] * 1e3 if match else np.nan)
-        x = np.arange(len(controllers)) + (k - 1) * width
-        bars = ax.bar(x, values, width, color=colors.get(test), label=f"Test {test}")
-        ax.bar_label(bars, fmt="%.3g", fontsize=8)
-    ax.set_xticks(np.arange(len(controllers)), [CONTROLLER_LABEL[c] for c in controllers])
-    ax.set_ylabel("RMSE_xyz in contact (mm)")
-    finite = [
-        r["rmse_xyz_m"] * 1e3
-        for r in rows
-        if isinstance(r.get("rmse_xyz_m"), float) and np.isfinite(r["rmse_xyz_m"])
-    ]
-    if finite:  # log scale from the decade below the smallest bar, so that every bar shows
-        ax.set_yscale("log")
-        low = 10.0 ** (np.floor(np.log10(min(finite))) - 1.0)
-        ax.set_ylim(low, 10.0 ** np.ceil(np.log10(max(max(finite), PAPER_PID_NN_RMSE_MM))))
-    else:  # no run reached contact (e.g. a run shorter than the approach): say so
-        ax.text(
-            0.5,
-            0.5,
-            "no run reached contact:\nno RMSE in contact",
-            ha="center",
-            va="center",
-            transform=ax.transAxes,
-        )
-    ax.axhline(PAPER_PID_NN_RMSE_MM, color="k", ls="--", lw=0.8, label="paper, PID+NN (0.257 mm)")
-    ax.set_title("Scenario II: path RMSE (paper Figure 25)")
-    ax.legend(loc="upper right")
-    _save(fig, Path(path))
-    return Path(path)
-
-
-def comparison_figures(rows: list[dict], out_dir: str | Path) -> list[Path]:
-    """Per Scenario II test, PID/PI and PID/PI + NN on the same axes (paper Figures 19–24):
-    path error, per-axis error in contact, and the contact force. From the runs' logs."""
-    out = Path(out_dir)
-    written = []
-    for test in sorted({r["test"] for r in rows if r.get("scenario") == "II"}):
-        logs = {}
-        for r in rows:
-            folder = Path(r.get("folder", ""))
-            if (
-                r.get("scenario") == "II"
-                and r["test"] == test
-                and r["controller"] in CONTROLLER_LABEL
-                and (folder / "log.npz").exists()
-            ):
-                logs[r["controller"]] = dict(np.load(folder / "log.npz"))
-        if not logs:
-            continue
-        fig, axes = plt.subplots(2, 3, figsize=(16, 7))
-        colors = CONTROLLER_COLOR
-        for ctrl, log in logs.items():
-            t = log["t"]
-            p_d = log["task_frame"][:, TASK_FRAME_SLICES["p_WC_desired"]]
-            e = (p_d - log["p_contact_W"]) * 1e3
-            touching = (log["contact_area"][:, 0] > 0) & on_course(
-                log["task_frame"][:, TASK_FRAME_SLICES["phase"]][:, 0]
-            )
-            label = CONTROLLER_LABEL.get(ctrl, ctrl)
-            c = colors.get(ctrl)
-            axes[0, 0].semilogy(
-                t, np.maximum(np.linalg.norm(e, axis=1), 1e-4), color=c, lw=0.8, label=label
-            )
-            for i, name in enumerate(AXES):
-                ax = axes[0, 1] if i == 0 else axes[0, 2] if i == 1 else axes[1, 0]
-                ax.plot(t[touching], e[touching, i], ".", ms=0.5, color=c, label=label)
-                ax.set_title(f"e_{name} = desired − actual, in contact (mm)")
-            f = log.get("contact_normal_force", log["normal_force"])[:, 0]
-            axes[1, 1].plot(t, f, color=c, lw=0.8, label=f"{label}: contact force")
-            axes[1, 2].plot(t, log["normal_force"][:, 0] - f, color=c, lw=0.8, label=label)
-        if "f_d" in next(iter(logs.values())):
-            log = next(iter(logs.values()))
-            axes[1, 1].plot(log["t"], log["f_d"][:, 0], "k--", lw=0.8, label="f_d")
-        axes[0, 0].set_title("|path error| at the contact patch (mm)")
-        axes[1, 1].set_title("force on the part (N)")
-        axes[1, 2].set_title("F/T reading − force on the part (N)")
-        for ax in axes.flat:
-            ax.set_xlabel("time (s)")
-            ax.legend(fontsize=7, loc="upper right", markerscale=10)
-        fig.suptitle(f"Scenario II Test {test}: PID/PI against PID/PI + NN, same gains")
-        path = out / f"compare_test{test}.png"
-        _save(fig, path)
-        written.append(path)
-    return written
+    save_figure(fig, out / "nn.png")
 
 
 def _run_label(handles) -> str:

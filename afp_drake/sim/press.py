@@ -37,6 +37,9 @@ from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.ik import solve_tool_pose
 from afp_drake.planning.kinematics import Q_SEED_TOOL_DOWN, R_WC_from_normal_tangent
+from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import with_values
+from afp_drake.sim.scenario import course_names, part_courses, resolve_placement
 
 
 @dataclass
@@ -126,9 +129,6 @@ def part_press_point(
     """(part placed, p_WQ, n_W, t_W, a line saying where): the part placed as a part's
     simulation places it, and the press point: the middle of `course` (default: the
     part's middle course) or the surface point nearest `point_P` (part frame, m)."""
-    from afp_drake.sim.presets import preset
-    from afp_drake.sim.resolve import with_values
-    from afp_drake.sim.scenario import part_courses, resolve_placement
 
     config = preset("part")
     config.cell.part = dataclasses.replace(
@@ -158,7 +158,6 @@ def part_press_point(
     X_WP = config.cell.part.placement.X_WP()
     R_WP = X_WP.rotation().matrix()
     mesh, courses = part_courses(config)
-    from afp_drake.sim.scenario import course_names
 
     try:
         name = course_names(config, courses)[0][0]

@@ -289,6 +289,5 @@ def dump_with_provenance(resolved: Resolved) -> str:
 def load_config(path: str | Path) -> SimulationConfig:
     """A config file over the preset it names (afp_drake.sim.resolve: the fields the file
     sets override that preset; a saved config.yaml sets them all)."""
-    from afp_drake.sim.resolve import resolve_config
 
     return resolve_config(config_file=path).config

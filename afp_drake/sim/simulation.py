@@ -26,7 +26,7 @@ from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.sim.metrics import RunSignals, summarize
 from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
 from afp_drake.sim.resolve import describe_config, dump_with_provenance
-from afp_drake.sim.scenario import resolve_placement
+from afp_drake.sim.scenario import part_courses, resolve_placement
 
 
 @dataclass
@@ -231,7 +231,6 @@ def course_summary(handles: AfpHandles) -> dict:
         out["course_aliases"] = dict(handles.aliases)
     if c.scenario.name == PART_SCENARIO:
         placement = c.cell.part.placement
-        from afp_drake.sim.scenario import part_courses
 
         out["part"] = {
             "stl": str(part_stl_path(c.cell.part)),

@@ -12,12 +12,14 @@ are variants for the claims: the paper's controller as written and Theorem 1's r
 
 import csv
 import json
-import multiprocessing
 import sys
-import time
 from pathlib import Path
 
 from afp_drake.sim.presets import preset
+from afp_drake.sim.resolve import with_values
+from afp_drake.studies.claims import write_claims
+from afp_drake.studies.paper_figures import comparison_figures, rmse_bars
+from afp_drake.studies.runner import RunPoint, make_executor, make_point, run_points
 
 #: Runs that are not presets, for the paper's claims (claims.md): name → (the preset
 #: controller it starts from, the fields it changes).
@@ -63,7 +65,6 @@ def run_config(scenario: str, test: int, controller: str):
     """The configuration of one reproduce run: a preset, or a VARIANTS entry over one."""
     if controller not in VARIANTS:
         return preset(scenario, test, controller)
-    from afp_drake.sim.resolve import with_values
 
     base, changes = VARIANTS[controller]
     return with_values(preset(scenario, test, base), changes, f"reproduce {controller}")
@@ -77,47 +78,40 @@ def run_name(scenario: str, test: int, controller: str) -> str:
     )
 
 
-def _one(job: tuple) -> dict:
-    scenario, test, controller, out, duration = job
-    from afp_drake.sim.simulation import run_simulation
-
-    config = run_config(scenario, test, controller)
-    if duration:
-        config.scenario.duration = duration
-    t0 = time.perf_counter()
-    try:
-        result = run_simulation(config, out, replay=False, progress=False)
-        summary = result.summary
-    except Exception as e:  # a failed run is reported in the table, the others go on
-        summary = {"error": f"{type(e).__name__}: {e}", "completed": False}
-    summary.update(scenario=scenario, test=test, controller=controller, folder=str(out))
-    summary.setdefault("wall_time_s", time.perf_counter() - t0)
-    print(
-        f"  done: {run_name(scenario, test, controller)} "
-        f"({summary.get('wall_time_s', 0):.0f} s wall)",
-        file=sys.stderr,
-        flush=True,
-    )
-    return summary
+def make_points(duration: float = 0.0) -> list[RunPoint]:
+    """One point per run of RUNS, its folder named after it (`run_name`)."""
+    points = []
+    for scenario, test, controller in RUNS:
+        config = run_config(scenario, test, controller)
+        if duration:
+            config.scenario.duration = duration
+        name = run_name(scenario, test, controller)
+        points.append(make_point({"run": name}, config, f"reproduce {name}", run_id=name))
+    return points
 
 
 def reproduce(out_dir: str | Path, jobs: int = 1, duration: float = 0.0) -> list[dict]:
+    """Runs RUNS (in `jobs` processes) into out_dir/runs/ and writes the tables, the claims
+    and the paper's figures. Returns one row (the run's summary) per run."""
     out = Path(out_dir)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    work = [(s, t, c, out / "runs" / run_name(s, t, c), duration) for s, t, c in RUNS]
-    print(f"reproduce: {len(work)} runs with {jobs} process(es)", file=sys.stderr)
-    if jobs > 1:
-        ctx = multiprocessing.get_context("spawn")
-        with ctx.Pool(jobs) as pool:
-            rows = pool.map(_one, work, chunksize=1)
-    else:
-        rows = [_one(w) for w in work]
+    points = make_points(duration)
+    print(f"reproduce: {len(points)} runs with {jobs} process(es)", file=sys.stderr)
+    with make_executor(jobs, kind="local") as executor:
+        summaries, _ = run_points(
+            points, out, executor, keep_logs=True, name="reproduce", figures=True, resume=False
+        )
+    rows = []
+    for (scenario, test, controller), point in zip(RUNS, points, strict=True):
+        row = summaries[point.run_id]
+        row.update(
+            scenario=scenario,
+            test=test,
+            controller=controller,
+            folder=str(out / "runs" / point.run_id),
+        )
+        rows.append(row)
     write_tables(rows, out)
-    from afp_drake.sim.plots import comparison_figures, rmse_bars
-    from afp_drake.studies.claims import write_claims
-
     write_claims(rows, out)
-
     rmse_bars([r for r in rows if "rmse_xyz_m" in r], out / "rmse_bars.png")
     comparison_figures(rows, out)
     return rows

@@ -5,7 +5,7 @@
 
 runs the standard set of disturbance cases (`CASES`, each at a documented magnitude, one
 disturbance at a time over the preset) for every controller, on the sweep's Dask machinery
-(`sweep.run_points`: one folder per run under DIR/runs/, resumed when run again, a failing
+(`runner.run_points`: one folder per run under DIR/runs/, resumed when run again, a failing
 run recorded with its error), and writes
 
 * DIR/robustness.csv: one row per case and controller, the metrics and each metric's ratio
@@ -23,7 +23,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+
+from afp_drake.controllers.config import CONTROLLERS
 from afp_drake.errors import AfpInputError
+from afp_drake.sim.resolve import preset_label, resolve_config, with_values
+from afp_drake.studies.runner import make_executor, make_point, run_points
 
 #: The cases of the standard set: name → (what it is, its magnitude and why, the dotted
 #: fields it sets over the preset). One disturbance each; docs/design.md §2.8.
@@ -124,7 +131,6 @@ class RobustnessResult:
 
 
 def parse_controllers(text: str) -> list[str]:
-    from afp_drake.controllers.config import CONTROLLERS
 
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
@@ -154,8 +160,6 @@ def parse_cases(text: str | None) -> list[str]:
 def make_points(scenario, test, controllers, cases, sets=(), duration=None):
     """One sweep point per case and controller: the preset (with --set and --duration),
     then the case's fields."""
-    from afp_drake.sim.resolve import resolve_config, with_values
-    from afp_drake.studies.sweep import sweep_point
 
     flags = {}
     if duration is not None:
@@ -168,7 +172,7 @@ def make_points(scenario, test, controllers, cases, sets=(), duration=None):
         for case in cases:
             config = with_values(base, CASES[case][1], f"case {case}")
             values = {"case": case, "controller": controller}
-            points.append(sweep_point(values, config, f"case {case}, {controller}"))
+            points.append(make_point(values, config, f"case {case}, {controller}"))
     return points
 
 
@@ -282,11 +286,8 @@ def write_markdown(rows: list[dict], path: Path, header: str) -> None:
 def write_figure(rows: list[dict], path: Path, title: str) -> None:
     """Ratio to nominal of path and contact-force RMSE per case, controllers side by side
     (log scale; the 1.5× bar dashed)."""
-    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
 
     cases = [c for c in dict.fromkeys(r["case"] for r in rows) if c != "nominal"]
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
@@ -332,8 +333,6 @@ def robustness(
     progress: bool = True,
 ) -> RobustnessResult:
     """Runs the study and writes robustness.csv, robustness.md and robustness.png."""
-    from afp_drake.sim.resolve import preset_label
-    from afp_drake.studies.sweep import run_points
 
     if workers < 1:
         raise AfpInputError(f"--workers {workers} must be ≥ 1")
@@ -341,9 +340,10 @@ def robustness(
     points = make_points(scenario, test, list(controllers), cases, sets, duration)
     out = Path(out)
     t0 = time.perf_counter()
-    summaries, ran = run_points(
-        points, out, workers, scheduler, keep_logs=False, progress=progress, name="robustness"
-    )
+    with make_executor(workers, scheduler) as executor:
+        summaries, ran = run_points(
+            points, out, executor, keep_logs=False, progress=progress, name="robustness"
+        )
     wall = time.perf_counter() - t0
     rows = table_rows(points, summaries)
     write_csv(rows, out / "robustness.csv")
