@@ -19,8 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from afp_drake.cell.plant import add_afp_cell  # noqa: E402
 from afp_drake.planning.trajectory import plan_afp_trajectory  # noqa: E402
-from afp_drake.sim.diagram import scenario_paths  # noqa: E402
 from afp_drake.sim.presets import preset
+from afp_drake.sim.scenario import scenario_paths  # noqa: E402
 
 
 def main() -> None:

@@ -184,8 +184,8 @@ def test_trimmed_course_keeps_the_curve_and_drops_the_ends():
 def test_default_blade_placement_reaches_all_six_courses():
     """The reach check of the scenario placement: T1-T6 with approach, transfers and
     retracts, tool normal to the surface, within the joint limits' margin."""
-    from afp_drake.sim.diagram import scenario_paths
     from afp_drake.sim.presets import preset
+    from afp_drake.sim.scenario import scenario_paths
 
     config = preset("I", 1, "pid-nn")
     cell = add_afp_cell(DiagramBuilder(), config.cell)

@@ -104,12 +104,18 @@ class CellHandles:
     X_WP_nominal: RigidTransform | None = None  # the part's pose the courses are planned on
 
 
-def add_afp_cell(builder: DiagramBuilder, config: CellConfig | None = None) -> CellHandles:
-    """Adds the plant and scene graph with arm, head and part; finalizes the plant."""
+def add_afp_cell(
+    builder: DiagramBuilder, config: CellConfig | None = None, part_mesh: PartMesh | None = None
+) -> CellHandles:
+    """Adds the plant and scene graph with arm, head and part; finalizes the plant.
+
+    `part_mesh` is the part as the tool paths were planned on (loaded and oriented towards
+    the tool, `sim.scenario.part_courses`), so that the plant collides with the very
+    surface the courses lie on; None loads `config.part.stl` as it is.
+    """
     config = config or CellConfig()
     validate_cell_config(config)
-    part_mesh = None
-    if config.part.stl:
+    if part_mesh is None and config.part.stl:
         # Load and check the part before building anything: bad input fails first.
         part_mesh = load_part_mesh(part_stl_path(config.part), units=config.part.units)
 

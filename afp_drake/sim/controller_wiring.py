@@ -27,13 +27,6 @@ from afp_drake.controllers import (
 from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.sim.config import SimulationConfig
-from afp_drake.sim.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
-    ScenarioPlan,
-    plan_scenario,
-    resolve_placement,
-    run_end_time,
-    scenario_paths,
-)
 
 
 @dataclass

@@ -51,16 +51,10 @@ from afp_drake.planning.task_frame import (
     desired_task_frame_source,
 )
 from afp_drake.planning.trajectory import JointTrajectory
-from afp_drake.sim.config import SimulationConfig, validate_config
+from afp_drake.sim.config import SimulationConfig
 from afp_drake.sim.controller_wiring import References, add_controller
 from afp_drake.sim.log_signals import DIAGNOSTIC_LOGS, DIAGNOSTICS_EVERY, METRIC_LOGS
-from afp_drake.sim.scenario import (  # noqa: F401 (re-exported: the diagram's plan)
-    ScenarioPlan,
-    plan_scenario,
-    resolve_placement,
-    run_end_time,
-    scenario_paths,
-)
+from afp_drake.sim.scenario import PreparedRun, plan_scenario, prepare_run
 
 
 @dataclass
@@ -92,12 +86,14 @@ class AfpHandles:
 
 
 def build_afp_diagram(
-    config: SimulationConfig, meshcat: Meshcat | None = None
+    config: SimulationConfig | PreparedRun, meshcat: Meshcat | None = None
 ) -> tuple[Diagram, AfpHandles]:
-    """Builds the whole AFP diagram for `config` (validated first).
+    """Builds the whole AFP diagram for `config` (validated and its placement resolved
+    first, unless it is a `PreparedRun`).
 
     Args:
-        config: the run (a preset, a loaded YAML file, or one built in code).
+        config: the run (a preset, a loaded YAML file, or one built in code), or its
+            `scenario.prepare_run`.
         meshcat: a Meshcat to draw the cell and the desired courses in (and to record a
             replay), or None for a headless run.
     Returns:
@@ -105,10 +101,10 @@ def build_afp_diagram(
         Context parameters), `handles.loggers[name]` each logged signal, `handles.q0` the
         initial configuration that `set_initial_state` puts in a Context.
     """
-    validate_config(config)
-    config, placement = resolve_placement(config)
+    run = prepare_run(config)
+    config, placement = run.config, run.placement
     builder = DiagramBuilder()
-    cell = add_afp_cell(builder, config.cell)
+    cell = add_afp_cell(builder, config.cell, run.part_mesh)
     plan = plan_scenario(cell, config)
     # The plant's default state is the run's start: a plain Simulator(diagram) runs as
     # `afp-drake simulate` does (every other state's default is already its start).

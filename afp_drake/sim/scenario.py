@@ -53,6 +53,7 @@ from afp_drake.sim.config import (
     PART_SCENARIO,
     SimulationConfig,
     log_size_message,
+    validate_config,
 )
 
 
@@ -221,6 +222,28 @@ def resolve_placement(config: SimulationConfig) -> tuple[SimulationConfig, Place
         auto=False,
     )
     return out, choice
+
+
+@dataclass
+class PreparedRun:
+    """A run's configuration once validated, its placement resolved and its part loaded:
+    what the diagram is built from (`prepare_run`, once per run)."""
+
+    config: SimulationConfig
+    placement: PlacementChoice | None  # the searched placement (None: as configured)
+    part_mesh: PartMesh  # the part the courses are planned on, which the plant collides with
+
+
+def prepare_run(config: SimulationConfig | PreparedRun, validated: bool = False) -> PreparedRun:
+    """Validates `config` (unless `validated`: `resolve.resolve_config` has), resolves its
+    placement and loads its part, once (a PreparedRun is returned as it is)."""
+    if isinstance(config, PreparedRun):
+        return config
+    if not validated:
+        validate_config(config)
+    config, choice = resolve_placement(config)
+    mesh, _ = part_courses(config)
+    return PreparedRun(config, choice, mesh)
 
 
 def unreachable_message(problems: list[CourseProblem], total: int) -> str:

@@ -20,13 +20,18 @@ from pydrake.systems.analysis import Simulator
 
 from afp_drake.cell.config import part_stl_path
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
-from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
-from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, run_end_time, set_initial_state
+from afp_drake.sim.config import PART_SCENARIO, SimulationConfig
+from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.sim.metrics import RunSignals, summarize
 from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
 from afp_drake.sim.resolve import describe_config, dump_with_provenance
-from afp_drake.sim.scenario import part_courses, resolve_placement
+from afp_drake.sim.scenario import (
+    PreparedRun,
+    part_courses,
+    prepare_run,
+    run_end_time,
+)
 
 
 @dataclass
@@ -127,15 +132,14 @@ class AfpSimulation:
     integrators, NN weights, delayed signals) and time go back to the start.
     """
 
-    def __init__(self, config: SimulationConfig, meshcat=None):
+    def __init__(self, config: SimulationConfig | PreparedRun, meshcat=None):
         t0 = time.perf_counter()
-        self.config = config
         self.diagram, self.handles = build_afp_diagram(config, meshcat=meshcat)
-        self.config = self.handles.config  # with a searched placement filled in
+        self.config = self.handles.config  # validated, with a searched placement filled in
         self.build_time_s = time.perf_counter() - t0
         self.simulator = Simulator(self.diagram)
-        if config.realtime_rate > 0:
-            self.simulator.set_target_realtime_rate(config.realtime_rate)
+        if self.config.realtime_rate > 0:
+            self.simulator.set_target_realtime_rate(self.config.realtime_rate)
         self.context = self.simulator.get_mutable_context()
         self._default_state = self.diagram.CreateDefaultContext()
         self.reset()
@@ -268,8 +272,9 @@ def run_simulation(
 ) -> RunResult:
     """Builds, runs and (with `out_dir`) saves one simulation. Returns its summary and log."""
     # Bad input fails before anything starts: the config, then the output folder.
-    validate_config(config)
-    config, choice = resolve_placement(config)
+    # resolve_config validated what it resolved: validate, plan and build once each.
+    run = prepare_run(config, validated=resolved is not None and resolved.config is config)
+    config, choice = run.config, run.placement
     if choice is not None and progress:
         print(choice.describe(), file=sys.stderr)
     out = Path(out_dir) if out_dir is not None else None
@@ -277,8 +282,7 @@ def run_simulation(
         out.mkdir(parents=True, exist_ok=True)
     if replay and meshcat is None:
         meshcat = start_meshcat(progress)
-    sim = AfpSimulation(config, meshcat=meshcat)
-    sim.handles.placement = choice
+    sim = AfpSimulation(run, meshcat=meshcat)
     if resolved is not None and choice is not None:  # the search's pose is an override
         found = [
             f"{line} (--placement auto)"
