@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/contact_step.py [--quick]
 
 The arm holds a pose with C++ systems only (gravity compensation + press force + soft PD,
-see afp_drake/cell_demo.py), so the figures are the plant's own cost (MultibodyPlant +
+see afp_drake/sim/press.py), so the figures are the plant's own cost (MultibodyPlant +
 SceneGraph hydroelastic contact + the discrete solver). Each figure is the median of
 three runs after a 0.5 s settle. The contact force is compared with a fine-resolution
 reference (roller resolution hint 2 mm) to choose a resolution that is both fast and

@@ -17,14 +17,15 @@ import json
 import statistics
 import subprocess
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from afp_drake import PROJECT_ROOT
+
+ROOT = PROJECT_ROOT
 
 FIRST_RUN = """
 import time, json, dataclasses
 t0 = time.perf_counter()
-from afp_drake.sim.config import preset
+from afp_drake.sim.presets import preset
 from afp_drake.sim.simulation import AfpSimulation
 config = preset("II", 3, "pid-nn")
 sim = AfpSimulation(config)

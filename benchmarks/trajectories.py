@@ -4,7 +4,7 @@
 
 Courses are the scenarios' (bundled blade, default placement, 10 mm trimmed at the ends);
 planning is Drake InverseKinematics at knots plus refinement until forward kinematics of
-q_d follows the reference within 10 µm (afp_drake/trajectory.py). Target:
+q_d follows the reference within 10 µm (afp_drake/planning/trajectory.py). Target:
 ≤ 10 s for all six. The figure is the median of three builds.
 """
 

@@ -1,11 +1,12 @@
 """The README's code runs as written."""
 
 import re
-from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from afp_drake import PROJECT_ROOT
+
+README = PROJECT_ROOT / "README.md"
 
 
 def _library_blocks() -> list[str]:

@@ -3,7 +3,7 @@
 `ForceTorqueSensor` (ft_sensor.py) reads the plant's reaction wrench, pose, velocity and
 acceleration of the head, calls `ft_measurement` once a sample, and its four outputs are
 slices of the result. The numpy methods of the sensor (`_ideal` and the output calcs)
-are the reference the tests compare this kernel with (tests/test_ft_kernel.py).
+are the reference the tests compare this kernel with (tests/cell/test_ft_kernel.py).
 """
 
 from __future__ import annotations

@@ -66,7 +66,7 @@ PAPER_INITIAL_OFFSET = {"I": [0.0, 0.0, 0.004357], "II": [0.0, -0.10, 0.134357]}
 PAPER_INITIAL_ERROR = {"I": 0.004357, "II": 0.167486}
 #: The bundled blade, relative to the project root (so config.yaml is portable).
 BLADE_STL_REL = "data/blade_section.stl"
-#: Courses of the bundled blade's default plan (T01-T41; tests/test_workpiece.py).
+#: Courses of the bundled blade's default plan (T01-T41; tests/cell/test_workpiece.py).
 BLADE_COURSES = 41
 #: Contact mesh of the bundled blade (see mesh_io.decimated and benchmarks/contact_step.py).
 BLADE_COLLISION_FACES = 8000

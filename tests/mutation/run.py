@@ -25,10 +25,12 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from afp_drake import PROJECT_ROOT
+
+ROOT = PROJECT_ROOT
 #: The blocks' plain-numpy references are what is mutated: mutmut skips decorated
 #: functions, so the compiled kernels are not mutated; they are held to the references by
-#: tests/controllers/test_kernels.py and tests/test_ft_kernel.py (in `make test`).
+#: tests/controllers/test_kernels.py and tests/cell/test_ft_kernel.py (in `make test`).
 MUTATION_ENV = {**os.environ, "AFP_DRAKE_KERNELS": "0"}
 LIST = ROOT / "docs" / "mutation.md"
 BAR = 0.90
@@ -40,6 +42,10 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/controllers/force_pi.py": ("tests/controllers/test_force_pi.py",),
     "afp_drake/controllers/neural_net.py": ("tests/controllers/test_neural_net.py",),
     "afp_drake/controllers/backprop_compensator.py": (
+        "tests/controllers/test_backprop_compensator.py",
+        KERNELS,
+    ),
+    "afp_drake/controllers/backprop_paths.py": (
         "tests/controllers/test_backprop_compensator.py",
         KERNELS,
     ),
@@ -56,14 +62,14 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/controllers/test_perturbation_source.py",
     ),
     "afp_drake/cell/ft_sensor.py": (
-        "tests/test_ft_sensor_wrench.py",
-        "tests/test_cell.py",
-        "tests/test_ft_kernel.py",
+        "tests/cell/test_ft_sensor_wrench.py",
+        "tests/cell/test_cell.py",
+        "tests/cell/test_ft_kernel.py",
     ),
     "afp_drake/sim/metrics.py": (
-        "tests/test_metrics.py",
-        "tests/test_metrics_two_courses.py",
-        "tests/test_metrics_edges.py",
+        "tests/sim/test_metrics.py",
+        "tests/sim/test_metrics_two_courses.py",
+        "tests/sim/test_metrics_edges.py",
     ),
 }
 

@@ -1,5 +1,5 @@
 """The lean log's helpers (afp_drake/sim/log_signals.py); that the rebuilt log equals the
-one logged every 1 ms is tests/test_summary_equivalence.py."""
+one logged every 1 ms is tests/sim/test_summary_equivalence.py."""
 
 import numpy as np
 

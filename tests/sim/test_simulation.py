@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from afp_drake import PROJECT_ROOT
 from afp_drake.cell.config import part_stl_path
 from afp_drake.cli import main
 from afp_drake.errors import AfpInputError
@@ -386,10 +387,9 @@ def test_perturbation_site_is_the_arm_side_of_the_sensor_by_default():
 
 
 def test_readme_outputs_name_every_log_key_summary_field_and_figure(short_run):
-    from pathlib import Path
 
     result, out = short_run
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (PROJECT_ROOT / "README.md").read_text()
     outputs = readme.split("## Outputs", 1)[1].split("\n## ", 1)[0]
     for key in result.log:
         assert f"`{key}`" in outputs, f"log key {key} is not in the README's Outputs"

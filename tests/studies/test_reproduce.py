@@ -7,6 +7,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
+from afp_drake import PROJECT_ROOT
 from afp_drake.studies import reproduce as reproduce_module
 from afp_drake.studies.paper_figures import rmse_bars
 
@@ -111,12 +112,11 @@ def test_claims_are_read_from_the_runs_summaries(short_reproduce):
 
 def test_readme_claims_table_is_generated_from_the_committed_summaries():
     import json
-    from pathlib import Path
 
     from afp_drake.studies.claims import claims
     from afp_drake.studies.claims_table import claims_markdown, readme_block
 
-    root = Path(__file__).resolve().parents[1]
+    root = PROJECT_ROOT
     rows = json.loads((root / "docs" / "reproduce_summaries.json").read_text())
     assert readme_block(root / "README.md") == claims_markdown(claims(rows))
 

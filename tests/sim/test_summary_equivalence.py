@@ -1,10 +1,10 @@
 """A 5 s closed loop gives the same summary and the same logged signals as the code before
 the speed work of issue 16 (numba kernels, lean logging), to 1e-9 relative.
 
-The reference, tests/data/summary_s2t3_5s.json, was written by the code before those
+The reference, tests/sim/data/summary_s2t3_5s.json, was written by the code before those
 changes (commit 1dee1f0) with
 
-    python tests/test_summary_equivalence.py --write
+    python tests/sim/test_summary_equivalence.py --write
 
 It holds the summary of Scenario II Test 3 PID+NN over 5 s and, per logged signal, its
 column means and maxima of |value| over the run and its rows every 250 ms. Timing fields
@@ -15,13 +15,10 @@ import argparse
 import dataclasses
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES  # noqa: E402
 from afp_drake.sim.presets import preset

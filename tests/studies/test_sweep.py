@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from afp_drake import PROJECT_ROOT
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.presets import preset
 from afp_drake.studies.sweep import grid_points, parse_grid, sweep
@@ -126,7 +127,7 @@ def test_a_sweep_on_a_scheduler_with_two_separate_workers(tmp_path):
         pytest.skip("the dask command is not installed")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    env = dict(os.environ, PYTHONPATH=str(PROJECT_ROOT))
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
     procs = [
         subprocess.Popen(
