@@ -6,12 +6,12 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow lint format bench reproduce robustness notebook mutate clean
+.PHONY: demo test test-slow lint format bench reproduce robustness notebook mutate constraints clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[dev]'
 	# Compile the numba kernels once (about 10 s) into their on-disk cache, so that no
 	# run pays it: build a Scenario II run and step it 20 ms (every kernel is called).
 	$(BIN)/python -c "from afp_drake.sim.presets import preset; from afp_drake.sim.simulation import AfpSimulation; AfpSimulation(preset('II', 3, 'pid-nn')).simulator.AdvanceTo(0.02)"
@@ -52,6 +52,17 @@ reproduce: $(STAMP)
 robustness: $(STAMP)
 	$(BIN)/afp-drake robustness --scenario II --test 3 \
 		--controllers pid,pid-tuned,pid-nn,pid-nn-lyapunov --out results/robustness --workers 2
+
+# Refresh constraints.txt (the tested versions make and CI install): a fresh venv with the
+# newest releases pyproject.toml admits, frozen. Run `make test` on the result before committing.
+constraints:
+	rm -rf .venv-constraints
+	$(PYTHON) -m venv .venv-constraints
+	.venv-constraints/bin/python -m pip install --quiet --upgrade pip
+	.venv-constraints/bin/python -m pip install --quiet -e '.[dev]'
+	{ sed -n '1,3p' constraints.txt; .venv-constraints/bin/python -m pip freeze --exclude-editable | sort -f; } > constraints.new
+	mv constraints.new constraints.txt
+	rm -rf .venv-constraints
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .ruff_cache cache

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from afp_drake.errors import AfpInputError
 from afp_drake.studies.claims import write_claims
-from afp_drake.studies.claims_table import claims_markdown, update_readme
+from afp_drake.studies.claims_table import claims_markdown, update_doc
 
 
 def _run_cli(args: argparse.Namespace) -> int:
@@ -28,9 +28,9 @@ def _run_cli(args: argparse.Namespace) -> int:
         table = write_claims(rows, args.source)
     except (KeyError, TypeError) as e:
         raise AfpInputError(f"{source}: a run summary lacks a field the claims need: {e}") from None
-    if args.readme:
-        update_readme(args.readme, claims_markdown(table))
-    if args.keep_summaries:  # the summaries the README's table is made from (a test checks)
+    if args.doc:
+        update_doc(args.doc, claims_markdown(table))
+    if args.keep_summaries:  # the summaries docs/results.md's table is made from (a test checks)
         kept = [{k: v for k, v in r.items() if k != "folder"} for r in rows]
         Path(args.keep_summaries).write_text(json.dumps(kept, indent=1, default=str) + "\n")
     print(claims_markdown(table))
@@ -44,11 +44,13 @@ def register_cli(subparsers) -> None:
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument("--from", dest="source", required=True, help="a reproduce --out folder")
-    p.add_argument("--readme", default="", help="also rewrite this README's claims table")
+    p.add_argument(
+        "--doc", default="", help="also rewrite the claims block of this file (docs/results.md)"
+    )
     p.add_argument(
         "--keep-summaries",
         default="",
         help="also copy the summaries to this JSON file (docs/reproduce_summaries.json: the "
-        "README's table is checked against it)",
+        "table of docs/results.md is checked against it)",
     )
     p.set_defaults(func=_run_cli)

@@ -12,7 +12,7 @@ from afp_drake.errors import AfpInputError, check_vector
 CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn", "pid-nn-lyapunov")
 
 
-#: What each controller preset is (`--help`, the README, the run summary).
+#: What each controller preset is (`--help`, docs/cli.md, the run summary).
 CONTROLLER_HELP = {
     "pid": "PID/PI, the paper's joint PID gains",
     "pid-nn": "PID/PI + NN compensators, the paper's joint PID gains",
@@ -23,7 +23,7 @@ CONTROLLER_HELP = {
 }
 
 
-#: The tuned PID/PI baseline (README "A tuned PID/PI baseline"): the sweep
+#: The tuned PID/PI baseline (docs/results.md "A tuned PID/PI baseline"): the sweep
 #: `afp-drake sweep --scenario II --test 3 --controller pid --grid controller.pid.ki=0.5,5,50
 #: --grid controller.pid.kp=paper,2×paper`; the best path error with the contact force
 #: within 5 % of f_d is K_i = 5, K_p twice the paper's (4.30 mm, 4.23 % against 11.92 mm,
@@ -32,7 +32,7 @@ TUNED_PID_GAINS = {"kp": [140.0, 140.0, 80.0, 80.0, 80.0, 80.0], "ki": [5.0] * 6
 
 
 #: The Lyapunov law's constants of `pid-nn-lyapunov` per net (NnConfig fields, one value
-#: for every channel), README "The Lyapunov rule, tuned": two sweeps on Scenario II Test 3
+#: for every channel), docs/results.md "The Lyapunov rule, tuned": two sweeps on Scenario II Test 3
 #: (|s| clipped at Λ·error_clip). Without leakage the force net's weights grow through the
 #: pass (‖W‖ 17-36) and, unclipped, the law tripped the divergence guard (‖W‖ 198); with
 #: κ = 1 in both nets no weight grows. Then, as for pid-tuned, the best path with the
@@ -93,7 +93,7 @@ class NnConfig:
     """One BackpropCompensator (docs/design.md §3): λ (output_gain), α or β (learning_rate).
 
     Defaults are the position nets' (the force net's are in ControllerConfig). Why they
-    differ from the paper's α = β = 0.5 (measured on this plant, see README):
+    differ from the paper's α = β = 0.5 (measured on this plant, see docs/results.md):
     * the backprop step acts like an integral gain ≈ 0.44·α·λ²/t_s: at α = 0.5, λ = 10 that
       is ~22,000 N·m/(rad·s), and with the paper's PID gains and the LWA 4P's reflected
       rotor inertias the loop chatters at ±10 N·m and the nets saturate, where
@@ -166,7 +166,7 @@ class ControllerConfig:
     #: joint mode only: 1 for the joints under force control.
     joint_selection: list[float] = field(default_factory=lambda: [0.0, 1.0, 1.0, 0.0, 1.0, 0.0])
     mixer_damping: float = 0.01  # μ of the damped pseudo-inverse of J_C (m, rad)
-    #: Feed-forward gravity compensation g(q) of arm + head (see README: the PID alone
+    #: Feed-forward gravity compensation g(q) of arm + head (see docs/design.md: the PID alone
     #: would sag 0.4 rad on J2 under the paper's gains).
     gravity_compensation: bool = True
     contact_f_on: float = 0.5  # N, contact detected above

@@ -14,7 +14,8 @@ its number, ours, the unit, the ratio ours / paper, and a verdict:
 
 Nothing here is typed in: every "ours" is read from a summary, so the table is the
 runs'. `write_claims` writes DIR/claims.md and DIR/claims.csv; `afp-drake claims --from DIR
-[--readme README.md]` rewrites them (and the README's table) from DIR/summaries.json.
+[--doc docs/results.md]` rewrites them (and the table of docs/results.md) from
+DIR/summaries.json.
 """
 
 from __future__ import annotations

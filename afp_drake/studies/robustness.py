@@ -10,7 +10,7 @@ run recorded with its error), and writes
 
 * DIR/robustness.csv: one row per case and controller, the metrics and each metric's ratio
   to that controller's nominal run;
-* DIR/robustness.md: the same as a table, and the bars of PID+NN (README);
+* DIR/robustness.md: the same as a table, and the bars of PID+NN (docs/results.md);
 * DIR/robustness.png: the degradation (ratio to nominal) per case, controllers side by side.
 """
 
@@ -104,7 +104,7 @@ CASES: dict[str, tuple[str, dict]] = {
 
 #: Simulated seconds of each run of the standard study: the approach (first contact at
 #: 2.6 s) and the course's first 7.4 s, 28 % of Test 3's 29 s pass: the 44 runs fit in
-#: 30 min with 2 workers on this 2-core machine (README). `--duration 0` runs whole passes.
+#: 30 min with 2 workers on this 2-core machine (docs/results.md). `--duration 0` runs whole passes.
 STUDY_DURATION_S = 10.0
 #: The controllers of the study by default.
 DEFAULT_CONTROLLERS = ("pid", "pid-tuned", "pid-nn", "pid-nn-lyapunov")

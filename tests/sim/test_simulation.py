@@ -386,15 +386,15 @@ def test_perturbation_site_is_the_arm_side_of_the_sensor_by_default():
         validate_config(config)
 
 
-def test_readme_outputs_name_every_log_key_summary_field_and_figure(short_run):
+def test_docs_outputs_name_every_log_key_summary_field_and_figure(short_run):
 
     result, out = short_run
-    readme = (PROJECT_ROOT / "README.md").read_text()
+    readme = (PROJECT_ROOT / "docs" / "outputs.md").read_text()
     outputs = readme.split("## Outputs", 1)[1].split("\n## ", 1)[0]
     for key in result.log:
-        assert f"`{key}`" in outputs, f"log key {key} is not in the README's Outputs"
+        assert f"`{key}`" in outputs, f"log key {key} is not in docs/outputs.md"
     for key in result.summary:
-        assert f"`{key}`" in outputs, f"summary field {key} is not in the README's Outputs"
+        assert f"`{key}`" in outputs, f"summary field {key} is not in docs/outputs.md"
     for key in result.summary["per_course"][0]:
         assert f"`{key}`" in outputs, f"per-course field {key}"
     for png in (out / "figures").glob("*.png"):

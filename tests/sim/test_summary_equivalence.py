@@ -1,5 +1,16 @@
 """A 5 s closed loop gives the same summary and the same logged signals as the code before
-the speed work of issue 16 (numba kernels, lean logging), to 1e-9 relative.
+the speed work of issue 16 (numba kernels, lean logging), to 1e-6 relative.
+
+Why 1e-6 and not tighter: the reference is a file written on another machine, and numpy
+picks its SIMD code path by CPU (AVX2 or AVX-512 kernels), which changes the last bits of
+reductions and linear algebra; the planner's IK and the closed loop carry them on.
+Measured against this file with the pinned versions (constraints.txt) on an AMD EPYC
+machine: with numpy's default (AVX-512) path 1.8e-8 relative in the summary and 3.5e-8 in
+the logged rows (q_d); with `NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"` (the
+AVX2 path the file was written with) 7e-12 and 2e-13. 1e-6 leaves 28× above the largest and
+is still far below what a change of behaviour does (a gain changed by 0.1 % moves the path
+RMSE by more than 1e-3 relative). Comparisons of two code paths in one process (a kernel
+against its numpy reference, tests/controllers/test_kernels.py) stay exact to 1e-12.
 
 The reference, tests/sim/data/summary_s2t3_5s.json, was written by the code before those
 changes (commit 1dee1f0) with
@@ -26,7 +37,7 @@ from afp_drake.sim.simulation import AfpSimulation  # noqa: E402
 
 REFERENCE = Path(__file__).parent / "data" / "summary_s2t3_5s.json"
 DURATION_S = 5.0
-RTOL = 1e-9
+RTOL = 1e-6  # across machines and SIMD code paths (see above)
 TIMING = {"wall_time_s", "realtime_factor", "build_time_s"}
 ROW_STRIDE = 250  # log samples (1 ms) between stored rows
 

@@ -110,15 +110,15 @@ def test_claims_are_read_from_the_runs_summaries(short_reproduce):
     assert "no paper-literal run" in table["II.literal"]["why"]
 
 
-def test_readme_claims_table_is_generated_from_the_committed_summaries():
+def test_results_claims_table_is_generated_from_the_committed_summaries():
     import json
 
     from afp_drake.studies.claims import claims
-    from afp_drake.studies.claims_table import claims_markdown, readme_block
+    from afp_drake.studies.claims_table import claims_markdown, doc_block
 
     root = PROJECT_ROOT
     rows = json.loads((root / "docs" / "reproduce_summaries.json").read_text())
-    assert readme_block(root / "README.md") == claims_markdown(claims(rows))
+    assert doc_block(root / "docs" / "results.md") == claims_markdown(claims(rows))
 
 
 @pytest.mark.parametrize(
@@ -140,6 +140,6 @@ def test_claims_from_a_bad_summaries_file_is_one_clear_error(tmp_path, text, mes
 
     (tmp_path / "summaries.json").write_text(text)
     with pytest.raises(AfpInputError, match=message):
-        _run_cli(argparse.Namespace(source=str(tmp_path), readme="", keep_summaries=""))
+        _run_cli(argparse.Namespace(source=str(tmp_path), doc="", keep_summaries=""))
     with pytest.raises(AfpInputError, match="run afp-drake reproduce"):
-        _run_cli(argparse.Namespace(source=str(tmp_path / "none"), readme="", keep_summaries=""))
+        _run_cli(argparse.Namespace(source=str(tmp_path / "none"), doc="", keep_summaries=""))
