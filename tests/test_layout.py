@@ -1,7 +1,10 @@
-"""The package shows its pipeline: stages import only earlier stages, the public API is
-small and lazy, functions are short, and the committed diagram is the one the code builds."""
+"""The package shows its pipeline: stages import only earlier stages and no module imports
+itself back, modules and functions are short, argparse lives in the CLI, the tests mirror
+the stages, the docs name only paths that exist, the public API is small and lazy, and the
+committed diagram is the one the code builds."""
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -36,6 +39,100 @@ def _imports(path: Path) -> set[str]:
         elif isinstance(node, ast.Import):
             names.update(a.name for a in node.names)
     return names
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """Module → the package modules it imports (`from pkg import sub` imports the submodule
+    `pkg.sub` where there is one, else `pkg`)."""
+    modules = {_module_name(p): p for p in _modules()}
+    graph = {}
+    for name, path in modules.items():
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                subs = {f"{node.module}.{a.name}" for a in node.names} & modules.keys()
+                edges |= subs or ({node.module} & modules.keys())
+            elif isinstance(node, ast.Import):
+                edges |= {a.name for a in node.names} & modules.keys()
+        graph[name] = edges - {name}
+    return graph
+
+
+def test_no_import_cycles():
+    graph, cycles = _import_graph(), []
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(v: str) -> None:  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while not component or component[-1] != v:
+                component.append(stack.pop())
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert cycles == []
+
+
+def test_no_module_over_500_lines():
+    long = {
+        str(p.relative_to(PACKAGE)): n
+        for p in _modules()
+        if (n := len(p.read_text().splitlines())) > 500
+    }
+    assert long == {}
+
+
+def test_argparse_only_in_the_cli():
+    outside = [
+        str(p.relative_to(PACKAGE))
+        for p in _modules()
+        if "argparse" in _imports(p) and p.relative_to(PACKAGE).parts[0] != "cli"
+    ]
+    assert outside == []
+
+
+#: The only imports a function may make: a heavy, optional dependency (each with a comment).
+LAZY_IMPORTS = {"pydot", "distributed"}
+
+
+def test_function_level_imports_are_heavy_optional_ones_and_say_so():
+    offences = []
+    for path in _modules():
+        tree, lines = ast.parse(path.read_text()), path.read_text().splitlines()
+        top = {id(node) for node in tree.body}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import | ast.ImportFrom) and id(node) not in top:
+                module = node.module if isinstance(node, ast.ImportFrom) else node.names[0].name
+                said = "#" in lines[node.lineno - 1] or "#" in lines[node.lineno - 2]
+                if module.split(".")[0] not in LAZY_IMPORTS or not said:
+                    offences.append(f"{path.relative_to(PACKAGE)}:{node.lineno} {module}")
+    assert offences == []
+
+
+def test_tests_mirror_the_stages():
+    tests = PACKAGE.parent / "tests"
+    for stage in STAGES:
+        assert list((tests / stage).glob("test_*.py")), f"tests/{stage}/ has no tests"
+    at_top = {p.name for p in tests.glob("test_*.py")}
+    assert at_top <= {"test_layout.py", "test_readme.py", "test_interactive.py"}
 
 
 def test_stages_import_only_earlier_stages():
@@ -110,6 +207,31 @@ def test_the_repository_cites_no_document_outside_it():
         if word in f.read_text()
     ]
     assert cited == []
+
+
+#: A path of the repository named in a text (README, docs, notebooks, docstrings).
+PATH_IN_TEXT = re.compile(
+    r"(?<![\w/.-])(?:afp_drake|tests|docs|benchmarks|models|data|notebooks)/[\w./-]*"
+)
+
+
+def test_the_docs_name_only_paths_that_exist():
+    root = PACKAGE.parent
+    files = [root / "README.md", *root.glob("docs/*.md"), *root.glob("notebooks/*.ipynb")]
+    files += [*_modules(), *root.glob("benchmarks/*.py"), root / "Makefile"]
+    missing = sorted(
+        {
+            f"{f.relative_to(root)}: {path}"
+            for f in files
+            for path in (m.group(0).rstrip(".-") for m in PATH_IN_TEXT.finditer(f.read_text()))
+            if not (root / path).exists()
+        }
+    )
+    assert missing == []
+
+
+def test_the_readme_is_a_front_page():
+    assert len((PACKAGE.parent / "README.md").read_text().splitlines()) <= 200
 
 
 def test_committed_diagram_is_the_one_the_code_builds():
