@@ -58,11 +58,16 @@ def test_integral_resumes_from_its_frozen_value():
     assert dut.get_integral(context) == pytest.approx(0.1 + 10.0 * 0.1, rel=1e-9)
 
 
-def test_integral_limit_clamps():
+@pytest.mark.parametrize("f, bound", [(0.0, 0.05), (20.0, -0.05)])  # pressing too little, too hard
+def test_integral_limit_clamps_on_both_sides(f, bound):
     dut = ForcePi([1.0], [1.0], integral_limit=0.05)
-    simulator, context = harness(dut, f_d=10.0, f=0.0, in_contact=1.0)
+    simulator, context = harness(dut, f_d=10.0, f=f, in_contact=1.0)
     simulator.AdvanceTo(0.5)
-    assert dut.get_integral(context) == pytest.approx(0.05)
+    assert dut.get_integral(context) == pytest.approx(bound)
+    # and it leaves the bound as soon as the error turns: no wind-up was stored
+    dut.GetInputPort("f").FixValue(context, [20.0 - f])
+    simulator.AdvanceTo(0.51)
+    assert dut.get_integral(context) == pytest.approx(bound - np.sign(bound) * 10 * 0.01)
 
 
 def test_gains_are_parameters():
