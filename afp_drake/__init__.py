@@ -4,7 +4,7 @@ Automated Fiber Placement (AFP) on a Schunk Powerball LWA 4P, built on Drake.
 The package follows the pipeline, one subpackage a stage, each importing only the
 stages before it:
 
-    paths → cell → planning → controllers → runs
+    paths → cell → planning → controllers → sim → studies → cli
 
 The public API (the names below) is what notebooks and scripts use::
 

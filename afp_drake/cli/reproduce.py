@@ -21,7 +21,8 @@ def _run_cli(args: argparse.Namespace) -> int:
 def register_cli(subparsers) -> None:
     p = subparsers.add_parser(
         "reproduce",
-        help="run the paper's Scenario II (3 tests × 2 controllers) and Scenario I",
+        help="the paper's experiments: Scenario II (3 tests × 4 controller presets), "
+        "Scenario I and the claims' variants; tables, claims, figures",
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument("--out", required=True, help="output directory")

@@ -1,4 +1,4 @@
-"""Courses (tool paths) as data, and their files (docs/design.md §7).
+"""Courses (tool paths) as data, and their files (docs/outputs.md).
 
 A course directory holds `T01.txt … Tnn.txt` and `paths.json`:
 
@@ -8,7 +8,7 @@ A course directory holds `T01.txt … Tnn.txt` and `paths.json`:
 * `paths.json`: per course its name, file, length_m, n_points, max_curvature_1_per_m and
   the quality figures; the planes, the parameters and the mesh repair report.
 
-The text files carry exactly the six columns docs/design.md §7 names. Tangent and arc length are not
+The text files carry exactly the six columns docs/outputs.md names. Tangent and arc length are not
 stored: `Course.from_points` derives them from the points, and both the planner and the
 loader call it, so a course read back equals the one written (to the 1e-9 m of the text).
 """

@@ -14,8 +14,8 @@ instead of writing garbage:
 * x not single-valued: points consecutive in x not joined by a mesh edge (a nose, a fold,
   two skins), or two points at the same x.
 
-The paper gives no normals; docs/design.md §7 needs them, so each point takes the mesh's smooth
-normal at its closest point on the mesh (`surface_normals`).
+The paper gives no normals; the course files (docs/outputs.md) need them, so each point
+takes the mesh's smooth normal at its closest point on the mesh (`surface_normals`).
 """
 
 from __future__ import annotations

@@ -90,7 +90,7 @@ def _contact_phase(on: np.ndarray, contact: np.ndarray) -> np.ndarray:
 
 
 def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float = 2.5e-4) -> dict:
-    """The summary fields of docs/design.md §7 (except timing, added by the caller).
+    """The summary fields of docs/outputs.md (except timing, added by the caller).
 
     Contact phase (the headline, docs/design.md §6): from the first contact during a
     course to the end of the courses.  Settling: the time after which the position error

@@ -194,6 +194,11 @@ def _broadcast(config: SimulationConfig, key: str, value):
     return value
 
 
+def field_type(key: str):
+    """The type of the configuration field at a dotted key (AfpInputError if none)."""
+    return _field_at(key).type
+
+
 def _field_at(key: str):
     """The dataclass field at a dotted key of SimulationConfig, or AfpInputError."""
     schema, parts = SimulationConfig, key.split(".")

@@ -2,7 +2,7 @@
 
     result = run_simulation(preset("II", 3, "pid-nn"), out_dir="results/s2t3")
 
-writes (docs/design.md §7) `config.yaml` (everything needed to rerun), `log.npz` (every logged
+writes (docs/outputs.md) `config.yaml` (everything needed to rerun), `log.npz` (every logged
 signal at the log period), `summary.json`, `figures/*.png` and `replay.html` (a
 self-contained Meshcat recording) unless disabled. If the run fails part-way (a solver
 error, Ctrl-C), what was logged until then is still written, with the error in the
@@ -19,13 +19,14 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from afp_drake.cell.config import part_stl_path
+from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
-from afp_drake.sim.config import PART_SCENARIO, SimulationConfig
+from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.sim.metrics import RunSignals, summarize
 from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
-from afp_drake.sim.resolve import describe_config, dump_with_provenance
+from afp_drake.sim.resolve import describe_config, dump_with_provenance, field_type, with_values
 from afp_drake.sim.scenario import (
     PreparedRun,
     part_courses,
@@ -120,6 +121,48 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
     return out
 
 
+NN_FIELDS = (
+    "output_gain",
+    "learning_rate",
+    "input_scale",
+    "error_clip",
+    "weight_bound",
+    "sliding_gain",
+    "gain_output",
+    "gain_hidden",
+    "leakage",
+)
+PERTURBATION_FIELDS = ("amplitude", "t_on", "omega", "direction_W")
+#: The configuration field behind each block parameter that AfpSimulation.set_parameter
+#: changes: (system, parameter) → dotted key.
+PARAMETER_FIELDS = (
+    {("joint_pid", n): f"controller.pid.{n}" for n in ("kp", "ki", "kd")}
+    | {("force_pi", n): f"controller.force_pi.{n}" for n in ("kp", "ki", "integral_limit")}
+    | {(net, n): f"controller.{net}.{n}" for net in ("nn_position", "nn_force") for n in NN_FIELDS}
+    | {
+        ("contact_state", "f_on"): "controller.contact_f_on",
+        ("contact_state", "f_off"): "controller.contact_f_off",
+        ("contact_state", "dwell"): "controller.contact_dwell",
+    }
+    | {
+        ("perturbation", n): f"scenario.perturbation.{n}"
+        for n in ("amplitude", "t_on", "omega", "direction_W")
+    }
+)
+
+
+def _as_field_value(key: str, value):
+    """A parameter value as the configuration field `key` holds it: a list for a vector
+    field, a number for a scalar one (a one-element vector given for it)."""
+    array = np.atleast_1d(np.asarray(value, dtype=float))
+    if field_type(key) in (float, int):
+        if array.size != 1:
+            raise AfpInputError(f"set_parameter: {key} is one number, got {array.tolist()}")
+        number = float(array[0])
+        return int(number) if field_type(key) is int and number.is_integer() else number
+    return array.tolist() if np.ndim(value) else float(array[0])
+
+
 class AfpSimulation:
     """A built AFP diagram with its Simulator, to run, change gains and run again.
 
@@ -141,6 +184,7 @@ class AfpSimulation:
         if self.config.realtime_rate > 0:
             self.simulator.set_target_realtime_rate(self.config.realtime_rate)
         self.context = self.simulator.get_mutable_context()
+        self._set_keys: set[str] = set()  # config fields changed by set_parameter
         self._default_state = self.diagram.CreateDefaultContext()
         self.reset()
 
@@ -153,8 +197,27 @@ class AfpSimulation:
         return self.handles.systems[name]
 
     def set_parameter(self, system: str, name: str, value) -> None:
-        """A numeric parameter of a controller block, in this simulation's Context."""
-        self.system(system).set_parameter(self.context, name, value)
+        """A numeric parameter of a controller block, in this simulation's Context.
+
+        A parameter that is a configuration field (PARAMETER_FIELDS: the gains, learning
+        rates, contact thresholds, the perturbation) is checked as `--set` checks it (one
+        AfpInputError naming the field) and recorded: `sim.config` holds it, and the run's
+        summary lists it in `overrides`, marked "(set_parameter)".
+        """
+        block = self.system(system)
+        if name not in block.parameter_names():
+            block.get_parameter(self.context, name)  # raises: unknown, and the valid names
+        key = PARAMETER_FIELDS.get((system, name))
+        if key is not None:
+            where = f"set_parameter({system!r}, {name!r})"
+            config = with_values(self.config, {key: _as_field_value(key, value)}, where)
+            try:
+                validate_config(config)
+            except AfpInputError as e:
+                raise AfpInputError(f"{where}: {e}") from None
+            self.config = self.handles.config = config
+            self._set_keys.add(key)
+        block.set_parameter(self.context, name, value)
 
     def get_parameter(self, system: str, name: str):
         return self.system(system).get_parameter(self.context, name)
@@ -204,7 +267,10 @@ class AfpSimulation:
         described = describe_config(c)
         summary.update(
             preset=described.label,
-            overrides=described.overrides,
+            overrides=[
+                f"{line} (set_parameter)" if line.split(" ")[0] in self._set_keys else line
+                for line in described.overrides
+            ],
             scenario=c.scenario.name,
             test=c.scenario.test,
             controller=c.controller.type,

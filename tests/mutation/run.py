@@ -6,7 +6,7 @@ state and the metrics, each module against the tests that specify it (mutmut).
 For each module of TARGETS, a scratch copy of the working tree gets a `[tool.mutmut]`
 section naming that module and its tests; `mutmut run` mutates it and runs those tests on
 every mutant. The score of a module is killed / (all − equivalent), the equivalent
-mutants being those listed in docs/mutation.md (a mutant that changes no behaviour, with
+mutants being those listed in docs/testing.md (a mutant that changes no behaviour, with
 the reason) and those of a kind that changes no behaviour (EQUIVALENT_KINDS, recognised
 from the mutant's diff). Prints a table of scores and every survivor that is not
 listed; exits 1 if a module scores under 90 %. Not part of `make test` (about 20 minutes here).
@@ -32,7 +32,7 @@ ROOT = PROJECT_ROOT
 #: functions, so the compiled kernels are not mutated; they are held to the references by
 #: tests/controllers/test_kernels.py and tests/cell/test_ft_kernel.py (in `make test`).
 MUTATION_ENV = {**os.environ, "AFP_DRAKE_KERNELS": "0"}
-LIST = ROOT / "docs" / "mutation.md"
+LIST = ROOT / "docs" / "testing.md"
 BAR = 0.90
 
 #: module → the test files that specify it.
@@ -75,7 +75,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
 
 
 def equivalent_mutants() -> set[tuple[str, str, str]]:
-    """(function, removed line(s), added line(s)) of each mutant listed in docs/mutation.md
+    """(function, removed line(s), added line(s)) of each mutant listed in docs/testing.md
     as equivalent: matched on the diff, not the mutant's number, which shifts whenever
     the function changes."""
     if not LIST.exists():
