@@ -81,6 +81,10 @@ def resolve_from_args(args: argparse.Namespace):
     return resolved
 
 
+#: The exit status of a run that measured nothing it claims (afp_drake.sim.sanity).
+EXIT_MEASURED_NOTHING = 3
+
+
 def _run_cli(args: argparse.Namespace) -> int:
     resolved = resolve_from_args(args)
     for line in resolved.conflicts:
@@ -96,6 +100,15 @@ def _run_cli(args: argparse.Namespace) -> int:
     print(format_summary(result.summary))
     for kind, path in result.files.items():
         print(f"  {kind}: {path}")
+    for line in result.summary.get("warnings", []):
+        print(f"afp-drake simulate: warning: {line}", file=sys.stderr)
+    if result.summary.get("measured") is False and not args.allow_empty:
+        print(
+            "afp-drake simulate: the run measured nothing it claims (its files are written); "
+            "--allow-empty exits 0 all the same",
+            file=sys.stderr,
+        )
+        return EXIT_MEASURED_NOTHING
     return 0
 
 
@@ -152,6 +165,12 @@ def register_cli(subparsers) -> None:
         action="store_true",
         help="lay the courses that can be laid and list the others in the summary, instead "
         "of stopping with one line per course that cannot",
+    )
+    p.add_argument(
+        "--allow-empty",
+        action="store_true",
+        help="exit 0 even when the run measured nothing it claims (no contact phase, a "
+        "negative contact force, non-finite results: exit 3 otherwise); the warnings stay",
     )
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -218,17 +218,21 @@ def _per_course(s: RunSignals, err, f_err, phi) -> list[dict]:
     on = np.asarray(s.on_course, dtype=bool)
     contact = np.asarray(s.in_contact, dtype=bool)
     rows = []
-    for k in sorted(set(index[on].tolist())):
+    # Every planned course, those the run ended before included ("reached": False).
+    planned = range(len(s.course_names)) if s.course_names else sorted(set(index[on].tolist()))
+    for k in planned:
         phase = _contact_phase(on & (index == k), contact)
         own = index == k  # its descent, course, unload and retract
         name = s.course_names[k] if s.course_names and k < len(s.course_names) else str(k)
+        reached = bool((on & own).any())
         if not phase.any():
-            rows.append({"course": name, "index": k, "contact": False})
+            rows.append({"course": name, "index": k, "reached": reached, "contact": False})
             continue
         rows.append(
             {
                 "course": name,
                 "index": k,
+                "reached": True,
                 "contact": True,
                 "rmse_xyz_m": float(np.sqrt(np.mean(err[phase] ** 2))),
                 "force_rmse_n": float(np.sqrt(np.mean(f_err[phase] ** 2))),

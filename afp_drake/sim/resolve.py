@@ -21,6 +21,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import (
     DEFAULT_CONTROLLER,
@@ -150,6 +151,7 @@ def resolve_config(
     for key, value in diff_configs(base, config):
         origin = _source_of(key, sources)
         resolved.overrides.append(f"{key} = {value}" + (f" ({origin})" if origin else ""))
+    conflicts += alias_lookalikes(config)
     amplitude = config.scenario.perturbation.amplitude
     if name == "II" and amplitude != TEST_AMPLITUDE_N[int(test_)]:
         conflicts.append(
@@ -157,6 +159,22 @@ def resolve_config(
             f"{TEST_AMPLITUDE_N[int(test_)]:g} N"
         )
     return resolved
+
+
+def alias_lookalikes(config: SimulationConfig) -> list[str]:
+    """A note for each course of the paper's scenarios named like one of the paper's labels
+    but not it: T03 is the bundled blade's third course, the paper's T3 is T24."""
+    if config.scenario.name == PART_SCENARIO:
+        return []
+    notes = []
+    for name in config.scenario.courses:
+        alias = f"T{int(name[1:])}" if name[1:].isdigit() else ""
+        if name != alias and alias in SCENARIO_COURSES:
+            notes.append(
+                f"scenario.courses: {name} is the bundled blade's course {name}, not the paper's "
+                f"{alias} (which is {SCENARIO_COURSES[alias]}); write {alias} for the paper's"
+            )
+    return notes
 
 
 def parse_set(item: str) -> tuple[str, object]:

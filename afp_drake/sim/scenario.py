@@ -55,6 +55,7 @@ from afp_drake.sim.config import (
     log_size_message,
     validate_config,
 )
+from afp_drake.sim.resolve import alias_lookalikes
 
 
 @dataclass
@@ -309,7 +310,10 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
     X_WC0 = RigidTransform(tool_rotation(n0, t0, flip), p_init)
     if s.approach == "paper":
         traj = plan_afp_trajectory(cell, paths, None, tc, hold_at_start=s.hold_at_start)
-        q0 = initial_configuration(cell, X_WC0, traj.q_start, tc.joint_margin)
+        try:
+            q0 = initial_configuration(cell, X_WC0, traj.q_start, tc.joint_margin)
+        except AfpInputError as e:
+            raise AfpInputError(_start_message(config, paths[0].name, str(e))) from None
     else:
         traj = plan_afp_trajectory(cell, paths, X_WC0, tc, hold_at_start=s.hold_at_start)
         q0 = traj.q_start
@@ -322,6 +326,23 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
     error = float(np.linalg.norm(p_init - target))
     _check_run_size(config, traj)
     return ScenarioPlan(paths, traj, q0, X_WC0, error, scenario_aliases(config), skipped)
+
+
+def _start_message(config: SimulationConfig, course: str, why: str) -> str:
+    """The unreachable start said with its course, its offset and what to change."""
+    s = config.scenario
+    where = (
+        f"scenario.initial_position = {list(s.initial_position)} m"
+        if s.initial_position
+        else f"scenario.initial_offset = {list(s.initial_offset)} m from the start of course "
+        f"{course}"
+    )
+    lookalike = "".join(f"; {note}" for note in alias_lookalikes(config))
+    return (
+        f"the run's start, {where}: {why}{lookalike}. Start nearer the course (e.g. --set "
+        f"scenario.initial_offset=[0,0,0.004357], Scenario I's start 4.4 mm above it), or "
+        f"--set scenario.approach=planned (a planned approach from a reachable start)"
+    )
 
 
 def _check_run_size(config: SimulationConfig, trajectory: JointTrajectory) -> None:

@@ -27,6 +27,7 @@ from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.sim.metrics import RunSignals, summarize
 from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
 from afp_drake.sim.resolve import describe_config, dump_with_provenance, field_type, with_values
+from afp_drake.sim.sanity import check_run
 from afp_drake.sim.scenario import (
     PreparedRun,
     part_courses,
@@ -284,6 +285,8 @@ class AfpSimulation:
         for row in summary.get("per_course", []):
             if row["course"] in self.handles.aliases:
                 row["alias"] = self.handles.aliases[row["course"]]
+        if len(log["t"]) > 1:
+            summary["warnings"], summary["measured"] = check_run(summary)
         result = RunResult(summary=summary, log=log, handles=self.handles)
         if error is not None:
             summary["error"] = f"{type(error).__name__}: {error}"

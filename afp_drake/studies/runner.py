@@ -215,7 +215,7 @@ def run_points(
     for point in points:
         done = _finished(out / "runs" / point.run_id, point.config_yaml, keep_logs)
         if resume and done is not None:
-            summaries[point.run_id] = done
+            summaries[point.run_id] = with_verdict(done)
         elif point.run_id not in {p.run_id for p in todo}:
             todo.append(point)
     if progress:
@@ -237,7 +237,7 @@ def run_points(
             summary = future.result()
         except Exception as e:  # a worker that died, not a run that failed
             summary = {"error": f"{type(e).__name__}: {e}", "completed": False}
-        summaries[point.run_id] = summary
+        summaries[point.run_id] = summary = with_verdict(summary)
         if progress:
             elapsed = time.perf_counter() - t0
             left = elapsed / k * (len(todo) - k)
@@ -248,6 +248,14 @@ def run_points(
                 file=sys.stderr,
             )
     return summaries, len(todo)
+
+
+def with_verdict(summary: dict) -> dict:
+    """A run that completed but measured nothing it claims (sim.sanity: no contact phase,
+    a negative contact force, non-finite results) is a failed point: its error says why."""
+    if not summary.get("error") and summary.get("measured") is False:
+        summary = {**summary, "error": "measured nothing: " + summary["warnings"][0]}
+    return summary
 
 
 def point_label(values: dict) -> str:

@@ -80,7 +80,7 @@ def browser():
 @pytest.fixture(scope="module")
 def replay(tmp_path_factory):
     out = tmp_path_factory.mktemp("replay")
-    code = main(["simulate", "--duration", "1.0", "--out", str(out), "--quiet"])
+    code = main(["simulate", "--duration", "1.0", "--out", str(out), "--quiet", "--allow-empty"])
     assert code == 0
     path = out / "replay.html"
     assert path.exists() and path.stat().st_size > 1_000_000

@@ -118,6 +118,7 @@ def test_a_saved_config_reruns_exactly(tmp_path, write):
 def test_cli_prints_the_preset_and_the_overrides(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "afp_drake", "simulate", "--scenario", "I", "--duration", "0.3"]
+    cmd += ["--allow-empty"]  # 0.3 s: no contact yet, which is not what this test is about
     cmd += ["--set", "controller.f_d=9", "--no-replay", "--quiet", "--out", str(out)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr

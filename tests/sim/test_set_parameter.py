@@ -24,9 +24,9 @@ def test_a_gain_changed_in_the_library_is_in_the_config_the_context_and_the_summ
     assert sim.config.controller.nn_force.learning_rate == [0.01]
     result = sim.run(0.01)
     assert f"controller.pid.kp = {kp} (set_parameter)" in result.summary["overrides"]
-    assert "controller.nn_force.learning_rate = [0.01] (set_parameter)" in result.summary[
-        "overrides"
-    ]
+    assert (
+        "controller.nn_force.learning_rate = [0.01] (set_parameter)" in result.summary["overrides"]
+    )
     sim.reset()  # parameters survive a reset, and so does the record
     assert sim.config.controller.pid.kp == kp
 

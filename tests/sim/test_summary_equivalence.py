@@ -115,16 +115,20 @@ ADDED_SINCE = {
     "nn_force_weight_norm_max",
     "courses",
     "course_aliases",
+    "warnings",  # the sanity guard's (sim/sanity.py)
+    "measured",
 }
+#: Per-course fields added since: whether the run reached the course.
+ADDED_PER_COURSE = {"reached"}
 
 
 def _as_before(summary: dict) -> dict:
     """The summary in the fixture's naming: its per-course rows named by the paper's label
-    (T1), which is now the alias of the course name (T36)."""
+    (T1), which is now the alias of the course name (T36), without the fields added since."""
     out = dict(summary)
     out["per_course"] = [
         {
-            **{k: v for k, v in row.items() if k != "alias"},
+            **{k: v for k, v in row.items() if k != "alias" and k not in ADDED_PER_COURSE},
             "course": row.get("alias", row["course"]),
         }
         for row in summary.get("per_course", [])
