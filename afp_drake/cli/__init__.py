@@ -75,9 +75,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _joined_negative_values(argv: list[str]) -> list[str]:
+    """`--skin -z` as `--skin=-z`: argparse takes a value that starts with '-' for an
+    option (and says the flag lacks its argument)."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] in NEGATIVE_VALUE_FLAGS and arg.startswith("-") and arg[1:2].isalpha():
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
+#: Flags whose value may start with '-' (`--skin -z`).
+NEGATIVE_VALUE_FLAGS = ("--skin",)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_joined_negative_values(sys.argv[1:] if argv is None else argv))
     try:
         result = args.func(args)
     except AfpInputError as e:

@@ -9,6 +9,7 @@ import argparse
 
 from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.controllers.config import CONTROLLER_HELP, CONTROLLERS
+from afp_drake.paths.toolpaths import SKINS
 from afp_drake.sim.config import SCENARIO_NAMES, TEST_AMPLITUDE_N
 
 
@@ -59,4 +60,15 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=2, help="local worker processes")
     p.add_argument(
         "--scheduler", default=None, help="a running Dask scheduler, tcp://HOST:PORT, instead"
+    )
+
+
+def add_skin_argument(p: argparse.ArgumentParser, default: str | None = "+z") -> None:
+    """Adds --skin: the side of the part that is laid."""
+    p.add_argument(
+        "--skin",
+        choices=tuple(SKINS),
+        default=default,
+        help="the layup side: the skin facing +z of the part's frame (the tool approaches "
+        "along −z; the default) or the one facing −z (the part is then placed upside down)",
     )

@@ -5,13 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from afp_drake.cli.common import add_skin_argument
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import UNITS
 from afp_drake.paths.toolpaths import (
     METHODS,
+    SKINS,
     ToolpathParams,
     plan_courses,
-    repair_lines,
+    plan_lines,
     write_plan,
 )
 
@@ -47,12 +49,17 @@ def register_cli(subparsers: argparse._SubParsersAction) -> None:
         default=defaults.max_tilt_deg,
         help="deg: lay only faces whose normal is this close to the tool direction",
     )
+    add_skin_argument(p)
     p.set_defaults(func=_run_cli)
 
 
 def _run_cli(args: argparse.Namespace) -> int:
     params = ToolpathParams(
-        spacing=args.spacing, n_max=args.n_max, method=args.method, max_tilt_deg=args.max_tilt
+        spacing=args.spacing,
+        n_max=args.n_max,
+        method=args.method,
+        max_tilt_deg=args.max_tilt,
+        approach=SKINS[args.skin],
     )
     plan = plan_courses(args.part, params, units=args.units)
     if not plan.courses:
@@ -68,8 +75,6 @@ def _run_cli(args: argparse.Namespace) -> int:
         f"wrote {len(plan.courses)} courses ({min(lengths):.3f}-{max(lengths):.3f} m, "
         f"{max(c.n_points for c in plan.courses)} points max) and {index}"
     )
-    for line in repair_lines(plan.summary["mesh"]):
+    for line in plan_lines(plan):
         print(line)
-    for w in plan.summary["warnings"]:
-        print(f"warning: {w}")
     return 0

@@ -6,11 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
-from afp_drake.cli.common import add_preset_arguments
+from afp_drake.cli.common import add_preset_arguments, add_skin_argument
 from afp_drake.errors import AfpInputError
+from afp_drake.paths.toolpaths import plan_lines
 from afp_drake.sim.config import PART_SCENARIO
 from afp_drake.sim.outputs import format_summary
 from afp_drake.sim.resolve import resolve_config
+from afp_drake.sim.scenario import part_plan
 from afp_drake.sim.simulation import run_simulation
 
 
@@ -61,6 +63,8 @@ def resolve_from_args(args: argparse.Namespace):
         flag("trajectory.feed_rate", args.feed, "--feed")
     if getattr(args, "skip_unreachable", False):
         flag("scenario.skip_unreachable", True, "--skip-unreachable")
+    if getattr(args, "skin", None):
+        flag("scenario.toolpaths.skin", args.skin, "--skin")
     if args.duration is not None:
         if not (np.isfinite(args.duration) and args.duration >= 0):
             raise AfpInputError(
@@ -72,7 +76,7 @@ def resolve_from_args(args: argparse.Namespace):
         scenario, args.test, args.controller, args.config or None, flags, args.set or (), names
     )
     if resolved.config.scenario.name != PART_SCENARIO:
-        for name in ("placement", "units", "skip_unreachable"):
+        for name in ("placement", "units", "skip_unreachable", "skin"):
             if getattr(args, name, None):
                 raise AfpInputError(
                     f"--{name.replace('_', '-')} is for a part's run (--part PART.stl); the "
@@ -89,6 +93,9 @@ def _run_cli(args: argparse.Namespace) -> int:
     resolved = resolve_from_args(args)
     for line in resolved.conflicts:
         print(f"afp-drake simulate: note: {line}", file=sys.stderr)
+    if resolved.config.scenario.name == PART_SCENARIO and not args.quiet:
+        for line in plan_lines(part_plan(resolved.config)[1]):  # the side laid, repairs, holes
+            print(f"afp-drake simulate: {line}", file=sys.stderr)
     out = Path(args.out)
     result = run_simulation(
         resolved.config,
@@ -160,6 +167,7 @@ def register_cli(subparsers) -> None:
     )
     part.add_argument("--force", type=float, help="desired contact force f_d (N); default 10")
     part.add_argument("--feed", type=float, help="feed rate (m/s); default 0.01")
+    add_skin_argument(part, default=None)
     part.add_argument(
         "--skip-unreachable",
         action="store_true",

@@ -36,6 +36,18 @@ METHODS = ("slice", "vertices")
 MAX_PLANES = 5000
 
 
+#: The layup side: the part frame's axis the laid skin faces (the tool approaches against it).
+SKINS = {"+z": (0.0, 0.0, -1.0), "-z": (0.0, 0.0, 1.0)}
+#: A mesh in more pieces than this is refused (a triangle soup, not a part's surface).
+MAX_PIECES = 50
+
+
+def skin_of(approach) -> str:
+    """The SKINS name of an approach direction ("" for another one)."""
+    a = tuple(float(x) for x in np.asarray(approach, dtype=float) / np.linalg.norm(approach))
+    return next((name for name, v in SKINS.items() if np.allclose(v, a)), "")
+
+
 @dataclass(frozen=True)
 class ToolpathParams:
     """How courses are laid out and sampled (lengths in metres, angles in degrees).
@@ -161,6 +173,14 @@ def plan_courses(
     if not isinstance(part, PartMesh):
         part = load_part_mesh(part, units=units, facing=-a)
     t_load = time.perf_counter()
+    pieces_found = part.report.get("pieces", 1)
+    if pieces_found > MAX_PIECES:
+        raise AfpInputError(
+            f"{part.path}: the mesh is in {pieces_found} separate pieces ({len(part.mesh.faces)} "
+            f"faces): a triangle soup, not a surface (faces that share no edges); a part to lay "
+            f"tow on is one connected surface, or a few (at most {MAX_PIECES}): export it as "
+            "one body, with shared vertices"
+        )
     vertices = np.asarray(part.mesh.vertices)
     faces = np.asarray(part.mesh.faces)
     normals = surface_normals.face_normals(vertices, faces)
@@ -323,12 +343,16 @@ def _adjacent_pairs(
     """Spacing, gap and overlap of every pair of courses on neighbouring planes that run
     side by side (pieces sorted by plane)."""
     out = []
+    # Boxes around each course, grown by two tow widths: only courses whose boxes meet can
+    # run side by side (near-linear in the courses of a plane, where a part has many).
+    lo = np.array([p.dense_points.min(axis=0) for _, p in pieces]) - 2 * tow_width
+    hi = np.array([p.dense_points.max(axis=0) for _, p in pieces]) + 2 * tow_width
     for i, (plane_a, a) in enumerate(pieces):
         for j in range(i + 1, len(pieces)):
             plane_b, b = pieces[j]
             if plane_b > plane_a + 1:
                 break
-            if plane_b == plane_a + 1:
+            if plane_b == plane_a + 1 and np.all(lo[i] <= hi[j]) and np.all(lo[j] <= hi[i]):
                 figures = spacing_between(a.dense_points, b.dense_points, tow_width)
                 if figures is not None:
                     out.append({"courses": [entries[i]["name"], entries[j]["name"]], **figures})
@@ -387,6 +411,36 @@ _REPAIRS = {
     "open_pieces_turned_outward": "turned {} open pieces outward",
     "inconsistent_edges_left": "{} edges still join faces of opposite orientation",
 }
+
+
+def plan_lines(plan: CoursePlan) -> list[str]:
+    """The console lines of a plan: the side laid, the mesh's units and repairs, its pieces,
+    the strips split by holes or gaps, and the plan's warnings."""
+    s = plan.summary
+    approach = np.asarray(s["parameters"]["approach"], dtype=float)
+    skin = skin_of(approach)
+    other = next((n for n in SKINS if n != skin), "")
+    side = (
+        f"the skin facing {skin} of the part frame (the tool approaches along "
+        f"{'−' if skin == '+z' else '+'}z; --skin {other} lays the other side)"
+        if skin
+        else f"the skin facing {(-approach).round(3).tolist()} of the part frame"
+    )
+    lines = [f"layup side: {side}: {s['skin']['faces']} of {s['skin']['faces_total']} faces"]
+    lines += repair_lines(s["mesh"])
+    if s["mesh"].get("pieces", 1) > 1:
+        lines.append(f"the mesh is in {s['mesh']['pieces']} pieces")
+    split = s["split_strips"]
+    if split:
+        n = sum(len(e["courses"]) for e in split)
+        lines.append(
+            f"{len(split)} planes cut the skin in more than one course (a hole or a gap), "
+            f"{n} courses in all: "
+            + "; ".join(f"{'+'.join(e['courses'])}" for e in split[:5])
+            + (" …" if len(split) > 5 else "")
+        )
+    lines += [f"warning: {w}" for w in s["warnings"]]
+    return lines
 
 
 def repair_lines(report: dict) -> list[str]:

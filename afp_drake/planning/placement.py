@@ -232,9 +232,14 @@ def _key(n_ok: int, margin: float, clearance: float, dexterity: float, home_m: f
 def _home_distance(placement: PartPlacement, courses_P: list[CoursePath]) -> float:
     """How far (m) the courses' centre, as `candidate_placements` puts it, is from HOME_M."""
     pts = np.concatenate([c.points_W for c in courses_P])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    centre_P = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
-    centre_W = placement.X_WP().multiply(centre_P)
+    if placement.rpy_WP_deg[0] != 0.0:  # upside down: the extent as placed
+        placed = pts @ placement.X_WP().rotation().matrix().T + placement.X_WP().translation()
+        lo, hi = placed.min(axis=0), placed.max(axis=0)
+        centre_W = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+    else:
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre_P = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+        centre_W = placement.X_WP().multiply(centre_P)
     return float(np.linalg.norm(centre_W - np.asarray(HOME_M)))
 
 
@@ -318,24 +323,34 @@ def base_overlap(points_P: np.ndarray, X_WP: RigidTransform) -> str:
 
 
 def candidate_placements(
-    part: PartMesh, courses_P: list[CoursePath], points_P: np.ndarray | None = None
+    part: PartMesh,
+    courses_P: list[CoursePath],
+    points_P: np.ndarray | None = None,
+    upside_down: bool = False,
 ) -> list[PartPlacement]:
-    """The poses searched: z_P up, four yaws, the courses' centre at DISTANCES_M in front
-    of the robot and their top at HEIGHTS_M; poses below the robot's mounting surface or
-    into its base are left out (`base_overlap`)."""
+    """The poses searched: z_P up (down with `upside_down`: the part's −z skin laid), four
+    yaws, the courses' centre at DISTANCES_M in front of the robot and their top at
+    HEIGHTS_M; poses below the robot's mounting surface or into its base are left out
+    (`base_overlap`)."""
     pts = np.concatenate([c.points_W for c in courses_P])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    centre_P = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
     points_P = part_points(part) if points_P is None else points_P
+    roll = 180.0 if upside_down else 0.0
     out = []
     for yaw in YAWS_DEG:
-        R = RollPitchYaw(0.0, 0.0, np.radians(yaw)).ToRotationMatrix()
+        R = RollPitchYaw(np.radians(roll), 0.0, np.radians(yaw)).ToRotationMatrix()
+        if upside_down:  # the courses' extent as turned over
+            turned = pts @ R.matrix().T
+            lo, hi = turned.min(axis=0), turned.max(axis=0)
+            centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+        else:
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            centre = R.matrix() @ np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
         for x in DISTANCES_M:
             for z in HEIGHTS_M:
-                p_WP = np.array([x, 0.0, z]) - R.matrix() @ centre_P
+                p_WP = np.array([x, 0.0, z]) - centre
                 if base_overlap(points_P, RigidTransform(R, p_WP)):
                     continue
-                out.append(PartPlacement(p_WP=p_WP.round(6).tolist(), rpy_WP_deg=[0, 0, yaw]))
+                out.append(PartPlacement(p_WP=p_WP.round(6).tolist(), rpy_WP_deg=[roll, 0, yaw]))
     return out
 
 
@@ -377,13 +392,15 @@ def choose_placement(
     courses_P: list[CoursePath],
     margin: float = JOINT_LIMIT_MARGIN,
     finalists: int = 3,
+    upside_down: bool = False,
 ) -> PlacementChoice:
-    """The best candidate placement for laying `courses_P` (part frame); see the module."""
+    """The best candidate placement for laying `courses_P` (part frame), the part turned
+    upside down if its −z skin is laid; see the module."""
     t0 = time.perf_counter()
     ik = FastIk(cell, margin)
     points = part_points(part)
     tree = cKDTree(points)
-    candidates = candidate_placements(part, courses_P, points)
+    candidates = candidate_placements(part, courses_P, points, upside_down)
     if not candidates:
         raise AfpInputError(
             f"{part.path}: no candidate placement keeps the part above the robot's mounting "

@@ -31,7 +31,7 @@ from afp_drake.cell.ft_sensor import FtSensorConfig
 from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.controllers.config import ControllerConfig
 from afp_drake.errors import AfpInputError, check_vector
-from afp_drake.paths.toolpaths import ToolpathParams
+from afp_drake.paths.toolpaths import SKINS, ToolpathParams
 from afp_drake.planning.trajectory import TrajectoryConfig
 
 SCENARIOS = ("I", "II")
@@ -97,14 +97,19 @@ class ToolpathConfig:
     n_max: int = 100  # every course gets fewer points than this
     method: str = "slice"  # "slice" (any mesh) or "vertices" (the paper's vertex rows)
     max_tilt_deg: float = 60.0  # deg: faces tilted further from the tool are not laid
+    #: the layup side: "+z", the skin facing +z of the STL's frame (the tool approaches
+    #: along −z), or "-z" (the part is then placed upside down) (--skin)
+    skin: str = "+z"
 
     def params(self):
-
+        if self.skin not in SKINS:
+            raise AfpInputError(f"skin = {self.skin!r}; use {' or '.join(SKINS)}")
         return ToolpathParams(
             spacing=float(self.spacing),
             n_max=int(self.n_max),
             method=self.method,
             max_tilt_deg=float(self.max_tilt_deg),
+            approach=SKINS[self.skin],
         )
 
 

@@ -31,7 +31,7 @@ from afp_drake.cell.workpiece import BLADE_STL, SCENARIO_COURSES, PartPlacement
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import PartMesh, load_part_mesh
 from afp_drake.paths.toolpath_io import Course
-from afp_drake.paths.toolpaths import ToolpathParams, plan_courses
+from afp_drake.paths.toolpaths import CoursePlan, ToolpathParams, plan_courses
 from afp_drake.planning.kinematics import Q_SEED_TOOL_DOWN
 from afp_drake.planning.placement import (
     CourseProblem,
@@ -83,20 +83,27 @@ def run_end_time(config: SimulationConfig, trajectory: JointTrajectory) -> float
 @functools.lru_cache(maxsize=8)
 def _planned(path: Path, mtime: float, units: str, params: ToolpathParams):
     part = load_part_mesh(path, units=units, facing=-params.unit_approach)
-    return part, plan_courses(part, params).courses
+    return part, plan_courses(part, params)
 
 
-def part_courses(config: SimulationConfig) -> tuple[PartMesh, list[Course]]:
-    """The part's mesh and its courses (part frame), planned as `afp-drake paths` plans
-    them: with scenario.toolpaths for a part's run, the default plan for Scenarios I and
-    II (the one the aliases T1–T6 name). Cached per file, units and parameters."""
+def part_plan(config: SimulationConfig) -> tuple[PartMesh, CoursePlan]:
+    """The part's mesh and its plan (part frame), as `afp-drake paths` plans it: with
+    scenario.toolpaths for a part's run, the default plan for Scenarios I and II (the one
+    the aliases T1–T6 name). Cached per file, units and parameters."""
     part = config.cell.part
     path = part_stl_path(part)
     if config.scenario.name == PART_SCENARIO:
         params = config.scenario.toolpaths.params()
     else:
         params = ToolpathParams()
-    mesh, courses = _planned(path, path.stat().st_mtime, part.units, params)
+    return _planned(path, path.stat().st_mtime, part.units, params)
+
+
+def part_courses(config: SimulationConfig) -> tuple[PartMesh, list[Course]]:
+    """The part's mesh and its courses (part frame), `part_plan`'s."""
+    mesh, plan = part_plan(config)
+    courses = plan.courses
+    path = part_stl_path(config.cell.part)
     if not courses:
         raise AfpInputError(
             f"{path}: no course could be laid on this part (see `afp-drake paths {path} "
@@ -207,7 +214,11 @@ def resolve_placement(config: SimulationConfig) -> tuple[SimulationConfig, Place
         for name, _ in course_names(config, courses)
     ]
     choice = choose_placement(
-        _probe_cell(config), mesh, paths_P, margin=config.trajectory.joint_margin
+        _probe_cell(config),
+        mesh,
+        paths_P,
+        margin=config.trajectory.joint_margin,
+        upside_down=config.scenario.toolpaths.skin == "-z",
     )
     if choice.courses_ok == 0:
         raise AfpInputError(
