@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import StartMeshcat
+from tqdm import tqdm
 
 from afp_drake.cell.config import PROJECT_ROOT, part_stl_path
 from afp_drake.controllers.config import uses_nn
@@ -144,31 +145,29 @@ def format_summary(summary: dict) -> str:
 
 
 class Progress:
-    """A one-line progress bar on stderr: simulated seconds and realtime factor."""
+    """The progress bar of a run on stderr (tqdm): simulated seconds against the run's end,
+    and the realtime factor."""
 
     def __init__(self, total: float, enabled: bool):
-        self.total, self.enabled = total, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.last_line = -1.0
+        self.bar = tqdm(
+            total=round(total, 3),
+            unit="s sim",
+            disable=not enabled,
+            file=sys.stderr,
+            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}{postfix}]",
+            # a log file (no terminal) gets a line every 30 s, a terminal a redraw
+            mininterval=0.5 if sys.stderr.isatty() else 30.0,
+        )
+        self.t0, self.done = time.perf_counter(), 0.0
 
     def update(self, t: float) -> None:
-        if not self.enabled:
-            return
+        self.bar.update(round(t - self.done, 6))
+        self.done = t
         wall = time.perf_counter() - self.t0
-        rtf = t / wall if wall > 0 else float("inf")
-        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        line = f"[{bar:<30}] {t:6.1f}/{self.total:.1f} s simulated, realtime factor {rtf:4.2f}"
-        if self.tty:
-            print("\r" + line, end="", file=sys.stderr, flush=True)
-        elif t - self.last_line >= max(self.total / 10, 1.0) or frac >= 1.0:
-            print(line, file=sys.stderr, flush=True)
-            self.last_line = t
+        self.bar.set_postfix_str(f"realtime factor {t / wall:4.2f}" if wall > 0 else "")
 
     def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr)
+        self.bar.close()
 
 
 def write_run_folder(result, out: Path, keep_log=True, figures=True, meshcat=None) -> None:
