@@ -6,6 +6,7 @@ mapping whose field types are checked with one error naming the file and the fie
 """
 
 import dataclasses
+import difflib
 from pathlib import Path
 
 import yaml
@@ -71,8 +72,14 @@ def check_field_types(schema, data: dict, path: str | Path, prefix: str) -> None
     Drake's loader is (numbers as text, 10.0 for an integer)."""
     hints = {f.name: f.type for f in dataclasses.fields(schema)}
     for key, value in data.items():
-        if key not in hints:
-            continue  # Drake's loader names unknown fields itself
+        if key not in hints:  # named as --set names it, with the nearest field
+            where = prefix.rstrip(".") or "the top level"
+            near = difflib.get_close_matches(str(key), list(hints), n=1)
+            raise AfpInputError(
+                f"{path}: {prefix}{key} is not a field of {where}"
+                + (f" (did you mean {prefix}{near[0]}?)" if near else "")
+                + f"; valid: {', '.join(hints)}"
+            )
         kind, name = hints[key], f"{prefix}{key}"
         origin = getattr(kind, "__origin__", None)
         if dataclasses.is_dataclass(kind):

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course  # noqa: E402
 from afp_drake.sim.metrics import deviation_angle_deg  # noqa: E402
@@ -105,7 +106,12 @@ def _figure_path_3d(d: _RunSignals, log: dict, handles, out: Path) -> None:
     # The desired course on top, thick and dashed: sub-millimetre errors would hide it.
     ax.plot(*desired.T, color="tab:red", ls="--", lw=2.2, label="desired course", zorder=5)
     both = np.vstack([desired, real]) if len(desired) else real
-    ax.set_box_aspect(np.maximum(np.ptp(both, axis=0), 1e-3))  # equal scale on x, y, z
+    extent = np.maximum(np.ptp(both, axis=0), 1e-3)
+    ax.set_box_aspect(extent)  # equal scale on x, y, z
+    # Ticks in proportion to each axis's length: a narrow axis gets one or two, not a smear.
+    for axis, share in zip((ax.xaxis, ax.yaxis, ax.zaxis), extent / extent.max(), strict=True):
+        axis.set_major_locator(MaxNLocator(nbins=max(1, int(round(6 * share))), min_n_ticks=1))
+    ax.tick_params(labelsize=7)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")

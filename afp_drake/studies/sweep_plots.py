@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.transforms as transforms  # noqa: E402
 import numpy as np  # noqa: E402
 
 METRICS = (
@@ -67,6 +68,19 @@ def _against_one_key(rows, key, out: Path) -> list[Path]:
         y = _values(rows, metric, scale)
         x = [levels.index(r[key]) for r in rows]
         ax.plot(x, y, "o-")
+        failed = [xi for xi, yi in zip(x, y, strict=True) if not np.isfinite(yi)]
+        if failed:  # shown at the foot of the axis, not dropped
+            foot = transforms.blended_transform_factory(ax.transData, ax.transAxes)
+            ax.plot(
+                failed,
+                [0.04] * len(failed),
+                "x",
+                color="tab:red",
+                ms=9,
+                transform=foot,
+                label=f"failed or measured nothing ({len(failed)})",
+            )
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.28))
         ax.set_xticks(range(len(levels)), [str(v) for v in levels], rotation=20, fontsize=8)
         ax.set_xlabel(key)
         ax.set_ylabel(label)
@@ -75,7 +89,7 @@ def _against_one_key(rows, key, out: Path) -> list[Path]:
     fig.suptitle(f"sweep of {key}")
     fig.tight_layout()
     path = out / "metrics_vs_parameter.png"
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return [path]
 
@@ -124,12 +138,17 @@ def _pareto(rows, keys, out: Path) -> list[Path]:
     for i in front:
         text = ", ".join(f"{k.split('.')[-1]}={rows[i][k]}" for k in keys)
         ax.annotate(text, (x[i], y[i]), fontsize=7, xytext=(4, 4), textcoords="offset points")
+    missing = int(np.count_nonzero(~(np.isfinite(x) & np.isfinite(y))))
+    if missing:
+        ax.plot(
+            [], [], "x", color="tab:red", label=f"failed or measured nothing: {missing} (not shown)"
+        )
     ax.set_xlabel(lx)
     ax.set_ylabel(ly)
     ax.set_title("path against force error (lower left is better)")
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)  # outside the data
     fig.tight_layout()
     path = out / "pareto.png"
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return [path]

@@ -207,6 +207,8 @@ def test_cli_unknown_scenario_is_rejected_in_one_line(capsys):
         ("controller: 3\n", "controller must be a mapping"),
         ("- 1\n- 2\n", "top level must be a mapping"),
         ("scenario: {courses: T1}\n", "scenario.courses = 'T1' must be a list of names"),
+        ("controler: {f_d: 12}\n", "controler is not a field of the top level (did you mean"),
+        ("controller: {fd: 12}\n", "controller.fd is not a field of controller (did you mean"),
     ],
 )
 def test_cli_malformed_config_file_is_named_in_one_line(tmp_path, capsys, text, expected):
