@@ -30,6 +30,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         keep_logs=args.keep_logs,
+        allow_empty=args.allow_empty,
     )
     failed = [r for r in result.rows if r["error"]]
     print(f"sweep of {resolved.label}: {len(result.rows)} points, {len(failed)} failed")
@@ -60,4 +61,10 @@ def register_cli(subparsers) -> None:
     p.add_argument("--out", required=True, help="the sweep's folder")
     add_executor_arguments(p)
     p.add_argument("--keep-logs", action="store_true", help="keep each run's log.npz")
+    p.add_argument(
+        "--allow-empty",
+        action="store_true",
+        help="keep a run that measured nothing it claims (no contact phase, …) as a point; "
+        "without it such a run is a failed point",
+    )
     p.set_defaults(func=_run_cli)

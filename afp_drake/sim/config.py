@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from afp_drake import PROJECT_ROOT
 from afp_drake.cell.config import (
-    PROJECT_ROOT,
     CellConfig,
     PartConfig,
     missing_part_message,

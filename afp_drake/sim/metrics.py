@@ -219,7 +219,7 @@ def _per_course(s: RunSignals, err, f_err, phi) -> list[dict]:
     contact = np.asarray(s.in_contact, dtype=bool)
     rows = []
     # Every planned course, those the run ended before included ("reached": False).
-    planned = range(len(s.course_names)) if s.course_names else sorted(set(index[on].tolist()))
+    planned = sorted(set(range(len(s.course_names or []))) | set(index[on].tolist()))
     for k in planned:
         phase = _contact_phase(on & (index == k), contact)
         own = index == k  # its descent, course, unload and retract

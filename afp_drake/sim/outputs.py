@@ -16,7 +16,8 @@ import numpy as np
 from pydrake.geometry import StartMeshcat
 from tqdm import tqdm
 
-from afp_drake.cell.config import PROJECT_ROOT, part_stl_path
+from afp_drake import PROJECT_ROOT
+from afp_drake.cell.config import part_stl_path
 from afp_drake.controllers.config import uses_nn
 from afp_drake.sim.config import SimulationConfig
 from afp_drake.sim.plots import run_figures

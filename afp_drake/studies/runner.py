@@ -205,17 +205,20 @@ def run_points(
     name: str = "sweep",
     figures: bool = False,
     resume: bool = True,
+    allow_empty: bool = False,
 ) -> tuple[dict[str, dict], int]:
     """Runs every point not already complete in `out/runs/<run_id>/` on `executor`
     (with `resume`, complete points are read back; a failing point is recorded with its
-    error). Returns ({run_id: summary}, the number of points run now)."""
+    error; one that measured nothing is failed too unless `allow_empty`, `with_verdict`).
+    Returns ({run_id: summary}, the number of points run now)."""
+    verdict = (lambda s: s) if allow_empty else with_verdict
     (out / "runs").mkdir(parents=True, exist_ok=True)
     summaries: dict[str, dict] = {}
     todo = []
     for point in points:
         done = _finished(out / "runs" / point.run_id, point.config_yaml, keep_logs)
         if resume and done is not None:
-            summaries[point.run_id] = with_verdict(done)
+            summaries[point.run_id] = verdict(done)
         elif point.run_id not in {p.run_id for p in todo}:
             todo.append(point)
     if progress:
@@ -237,7 +240,7 @@ def run_points(
             summary = future.result()
         except Exception as e:  # a worker that died, not a run that failed
             summary = {"error": f"{type(e).__name__}: {e}", "completed": False}
-        summaries[point.run_id] = summary = with_verdict(summary)
+        summaries[point.run_id] = summary = verdict(summary)
         if progress:
             elapsed = time.perf_counter() - t0
             left = elapsed / k * (len(todo) - k)

@@ -112,6 +112,7 @@ def sweep(
     keep_logs: bool = False,
     progress: bool = True,
     figures: bool = True,
+    allow_empty: bool = False,
 ) -> SweepResult:
     """Runs `base` at every point of `grid` on Dask; writes and returns the table.
 
@@ -124,6 +125,8 @@ def sweep(
         workers: LocalCluster worker processes (one thread each) when no scheduler.
         scheduler: address of a running Dask scheduler (tcp://HOST:PORT) to use instead.
         keep_logs: keep each run's log.npz.
+        allow_empty: keep a run that measured nothing it claims (no contact phase, …:
+            afp_drake.sim.sanity) as a point instead of recording it as failed.
     """
     if workers < 1:
         raise AfpInputError(f"--workers {workers} must be ≥ 1")
@@ -136,7 +139,9 @@ def sweep(
     points = make_points(base, grid, random, seed)
     out = Path(out)
     with make_executor(workers, scheduler) as executor:
-        summaries, ran = run_points(points, out, executor, keep_logs, progress)
+        summaries, ran = run_points(
+            points, out, executor, keep_logs, progress, allow_empty=allow_empty
+        )
     result = SweepResult(keys=list(grid), out_dir=out, ran=ran)
     for point in points:
         summary = summaries[point.run_id]

@@ -98,7 +98,7 @@ def test_a_run_without_contact_gives_nan_figures_and_no_warning():
     ):
         assert np.isnan(out[key]), key
     assert out["contact_phase_s"] == 0.0 and out["pre_course_contact_s"] == 0.0
-    assert out["per_course"] == [{"course": "T01", "index": 0, "contact": False}]
+    assert out["per_course"] == [{"course": "T01", "index": 0, "reached": True, "contact": False}]
 
 
 @pytest.mark.parametrize("n", [0, 1, 2])
@@ -226,12 +226,28 @@ def test_per_course_rows_name_each_course_and_go_on_past_one_without_contact():
     rows = summarize(s)["per_course"]
     assert [r["course"] for r in rows] == ["T01", "T02", "2"]
     assert [r["index"] for r in rows] == [0, 1, 2]
-    assert rows[1] == {"course": "T02", "index": 1, "contact": False}
+    assert rows[1] == {"course": "T02", "index": 1, "reached": True, "contact": False}
     assert rows[0]["contact"] is True and rows[2]["contact"] is True
     assert rows[0]["force_rmse_pct"] == pytest.approx(5.0)
     assert rows[2]["force_rmse_pct"] == pytest.approx(30.0)
     s.course_names = None
     assert [r["course"] for r in summarize(s)["per_course"]] == ["0", "1", "2"]
+
+
+def test_a_planned_course_the_run_ended_before_is_listed_as_not_reached():
+    s = signals(2000)
+    index = np.repeat([0.0, 1.0], 1000)  # the run ends during course 1's descent
+    on = np.zeros(2000, dtype=bool)
+    on[100:900] = True
+    s.on_course, s.in_contact, s.course_index = on, on.copy(), index
+    s.f_normal = np.where(on, 10.0, 0.0)
+    s.course_names = ["T01", "T02", "T03"]
+    rows = summarize(s)["per_course"]
+    assert [(r["course"], r["reached"], r["contact"]) for r in rows] == [
+        ("T01", True, True),
+        ("T02", False, False),
+        ("T03", False, False),
+    ]
 
 
 def test_settling_per_axis_is_each_axis_within_its_own_band_from_the_start():

@@ -19,7 +19,10 @@ from afp_drake.sim.presets import preset
 from afp_drake.studies.sweep import grid_points, parse_grid, sweep
 from afp_drake.studies.sweep_plots import pareto_front
 
-DURATION = 1.0  # s simulated per run: the approach only, enough to test the machinery
+#: s simulated per run: the approach only, enough to test the machinery (allow_empty keeps
+#: such a run, which measures no contact, as a point; tests/sim/test_sanity.py checks that
+#: without it the point is failed)
+DURATION = 1.0
 
 
 def _base():
@@ -60,7 +63,9 @@ def test_pareto_front_keeps_the_points_nothing_beats_in_both():
 def four_runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
     grid = {"controller.f_d": [9.0, 10.0], "controller.force_pi.kp": [[2.0], [4.0]]}
-    result = sweep(_base(), grid, out, duration=DURATION, workers=2, progress=False)
+    result = sweep(
+        _base(), grid, out, duration=DURATION, workers=2, progress=False, allow_empty=True
+    )
     return out, grid, result
 
 
@@ -86,7 +91,9 @@ def test_a_sweep_of_four_runs_writes_one_row_each(four_runs):
 
 def test_resuming_runs_nothing(four_runs):
     out, grid, first = four_runs
-    again = sweep(_base(), grid, out, duration=DURATION, workers=2, progress=False)
+    again = sweep(
+        _base(), grid, out, duration=DURATION, workers=2, progress=False, allow_empty=True
+    )
     assert again.ran == 0
     # Asking for the logs now reruns the points that were run without them.
     one = {"controller.f_d": [9.0], "controller.force_pi.kp": [[2.0]]}
@@ -98,6 +105,7 @@ def test_resuming_runs_nothing(four_runs):
         workers=1,
         keep_logs=True,
         progress=False,
+        allow_empty=True,
         figures=False,
     )
     assert with_logs.ran == 1 and (out / "runs" / with_logs.rows[0]["run"] / "log.npz").exists()
@@ -106,13 +114,20 @@ def test_resuming_runs_nothing(four_runs):
 
 def test_a_failing_run_is_recorded_and_the_others_complete(tmp_path):
     grid = {"scenario.initial_position": [[], [5.0, 5.0, 5.0]]}  # the second: out of reach
-    result = sweep(_base(), grid, tmp_path, duration=DURATION, workers=2, progress=False)
+    result = sweep(
+        _base(), grid, tmp_path, duration=DURATION, workers=2, progress=False, allow_empty=True
+    )
     good, bad = result.rows
     assert good["error"] == "" and good["completed"]
     assert bad["error"] and not bad["completed"]
     assert (tmp_path / "runs" / bad["run"] / "error.txt").exists()
     # A failed run is not "finished": resuming runs it again.
-    assert sweep(_base(), grid, tmp_path, duration=DURATION, workers=1, progress=False).ran == 1
+    assert (
+        sweep(
+            _base(), grid, tmp_path, duration=DURATION, workers=1, progress=False, allow_empty=True
+        ).ran
+        == 1
+    )
 
 
 def _free_port() -> int:
@@ -149,7 +164,13 @@ def test_a_sweep_on_a_scheduler_with_two_separate_workers(tmp_path):
             workers = client.scheduler_info()["workers"]
         grid = {"controller.f_d": [9.0, 11.0]}
         result = sweep(
-            _base(), grid, tmp_path, duration=DURATION, scheduler=address, progress=False
+            _base(),
+            grid,
+            tmp_path,
+            duration=DURATION,
+            scheduler=address,
+            progress=False,
+            allow_empty=True,
         )
         assert [r["error"] for r in result.rows] == ["", ""]
         assert len(workers) == 2
@@ -168,7 +189,9 @@ def test_a_resumed_row_reads_as_a_fresh_one(four_runs):
     import math
 
     out, grid, first = four_runs
-    again = sweep(_base(), grid, out, duration=DURATION, workers=1, progress=False)
+    again = sweep(
+        _base(), grid, out, duration=DURATION, workers=1, progress=False, allow_empty=True
+    )
     for a, b in zip(first.rows, again.rows, strict=True):
         for key, value in a.items():
             if isinstance(value, float) and math.isnan(value):
