@@ -32,8 +32,8 @@ TUNED_PID_GAINS = {"kp": [140.0, 140.0, 80.0, 80.0, 80.0, 80.0], "ki": [5.0] * 6
 
 
 #: The Lyapunov law's constants of `pid-nn-lyapunov` per net (NnConfig fields, one value
-#: for every channel), docs/results.md "The Lyapunov rule, tuned": two sweeps on Scenario II Test 3
-#: (|s| clipped at Λ·error_clip). Without leakage the force net's weights grow through the
+#: for every channel), docs/results.md "The Lyapunov rule, tuned": two sweeps on Scenario II
+#: Test 3 (|s| clipped at Λ·error_clip). Without leakage the force net's weights grow through the
 #: pass (‖W‖ 17-36) and, unclipped, the law tripped the divergence guard (‖W‖ 198); with
 #: κ = 1 in both nets no weight grows. Then, as for pid-tuned, the best path with the
 #: contact force within 5 % of f_d: K_W 20 (K_W 5: 0.7 mm, 1.2 %; 50: 0.12 mm, 4.6 %),
@@ -166,8 +166,8 @@ class ControllerConfig:
     #: joint mode only: 1 for the joints under force control.
     joint_selection: list[float] = field(default_factory=lambda: [0.0, 1.0, 1.0, 0.0, 1.0, 0.0])
     mixer_damping: float = 0.01  # μ of the damped pseudo-inverse of J_C (m, rad)
-    #: Feed-forward gravity compensation g(q) of arm + head (see docs/design.md: the PID alone
-    #: would sag 0.4 rad on J2 under the paper's gains).
+    #: Feed-forward gravity compensation g(q) of arm + head (docs/design.md §3.11: the PID
+    #: alone would sag 0.44 rad on J2 under the paper's gains).
     gravity_compensation: bool = True
     contact_f_on: float = 0.5  # N, contact detected above
     contact_f_off: float = 0.2  # N, contact lost below
