@@ -109,11 +109,12 @@ def test_argparse_only_in_the_cli():
     assert outside == []
 
 
-#: The only imports a function may make: a heavy, optional dependency (each with a comment).
+#: The only imports a function may make: a dependency heavy to import that one feature alone
+#: uses (drawing the diagram, running a study on Dask), each with a comment saying so.
 LAZY_IMPORTS = {"pydot", "distributed"}
 
 
-def test_function_level_imports_are_heavy_optional_ones_and_say_so():
+def test_function_level_imports_are_heavy_single_use_ones_and_say_so():
     offences = []
     for path in _modules():
         tree, lines = ast.parse(path.read_text()), path.read_text().splitlines()
@@ -218,7 +219,13 @@ PATH_IN_TEXT = re.compile(
 def test_the_docs_name_only_paths_that_exist():
     root = PACKAGE.parent
     files = [root / "README.md", *root.glob("docs/*.md"), *root.glob("notebooks/*.ipynb")]
-    files += [*_modules(), *root.glob("benchmarks/*.py"), root / "Makefile"]
+    files += [
+        *_modules(),
+        *root.glob("benchmarks/*.py"),
+        root / "Makefile",
+        root / "pyproject.toml",
+    ]
+    files += [p for p in root.glob("tests/**/*.py") if p.name != "test_layout.py"]
     missing = sorted(
         {
             f"{f.relative_to(root)}: {path}"

@@ -99,6 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     except AfpInputError as e:
         print(f"afp-drake {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `afp-drake config show | head`: the reader has what it wanted
+        # (an OSError too: caught before the clause below, which would re-raise it)
+        sys.stdout = None  # nothing more to flush into the closed pipe at exit
+        return 0
     except OSError as e:
         # A file the user named that cannot be read or written has a file name; any other
         # OSError is a fault of ours and keeps its traceback (so does AFP_DEBUG=1).
@@ -108,9 +112,6 @@ def main(argv: list[str] | None = None) -> int:
         what = e.strerror or type(e).__name__
         print(f"afp-drake {args.command}: error: {where}: {what}", file=sys.stderr)
         return 1
-    except BrokenPipeError:  # `afp-drake config show | head`: the reader has what it wanted
-        sys.stderr.close()
-        return 0
     except KeyboardInterrupt:
         print(f"afp-drake {args.command}: interrupted", file=sys.stderr)
         return 130

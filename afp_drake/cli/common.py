@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import argparse
 
-from afp_drake.cell.workpiece import SCENARIO_COURSES
+from afp_drake.cell.workpiece import SCENARIO_COURSES, PartPlacement
 from afp_drake.controllers.config import CONTROLLER_HELP, CONTROLLERS
+from afp_drake.errors import AfpInputError
 from afp_drake.paths.toolpaths import SKINS
 from afp_drake.sim.config import SCENARIO_NAMES, TEST_AMPLITUDE_N
 
@@ -72,3 +73,18 @@ def add_skin_argument(p: argparse.ArgumentParser, default: str | None = "+z") ->
         help="the layup side: the skin facing +z of the part's frame (the tool approaches "
         "along −z; the default) or the one facing −z (the part is then placed upside down)",
     )
+
+
+def parse_placement(text: str, flag: str = "--placement") -> PartPlacement | None:
+    """`auto` (None: searched) or X,Y,Z,YAW_DEG as a PartPlacement (m, deg)."""
+    text = text.strip()
+    if text == "auto":
+        return None
+    try:
+        x, y, z, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise AfpInputError(
+            f"{flag} {text!r}: give 'auto' or X,Y,Z,YAW_DEG (the part frame's origin in world, "
+            "m, and its turn about z, degrees), e.g. 0.35,0,0.15,90"
+        ) from None
+    return PartPlacement(p_WP=[x, y, z], rpy_WP_deg=[0.0, 0.0, yaw], auto=False)

@@ -11,6 +11,7 @@ from afp_drake import PROJECT_ROOT
 from afp_drake.cell.config import PartConfig, missing_part_message, part_stl_path
 from afp_drake.cell.press_rig import make_plate
 from afp_drake.cell.workpiece import PartPlacement
+from afp_drake.cli.common import parse_placement
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.press import PRESS_FORCE_TOLERANCE, build_press_demo, part_press_point, run_press
 
@@ -24,10 +25,17 @@ def _run_cli(args: argparse.Namespace) -> int:
         part = PartConfig(stl=args.part, units=args.units)
         if not part_stl_path(part).exists():
             raise AfpInputError(missing_part_message(part, "--part"))
-        part, p_WQ, n_W, t_W, where = part_press_point(
-            part, args.point, args.course, args.placement
+        press = part_press_point(
+            part, args.point, args.course, parse_placement(args.placement or "auto")
         )
-        print(where)
+        part, p_WQ, n_W, t_W, part_mesh = (
+            press.part,
+            press.p_WQ,
+            press.n_W,
+            press.t_W,
+            press.part_mesh,
+        )
+        print(press.where)
     else:
         if args.point is not None or args.course or args.placement:
             raise AfpInputError(
@@ -41,7 +49,8 @@ def _run_cli(args: argparse.Namespace) -> int:
         )
         p_WQ, n_W = np.array([0.45, 0.0, 0.2]), np.array([0.0, 0.0, 1.0])
         t_W = np.array([-1.0, 0.0, 0.0])
-    demo = build_press_demo(part, p_WQ, n_W, t_W, args.force)
+        part_mesh = None
+    demo = build_press_demo(part, p_WQ, n_W, t_W, args.force, part_mesh=part_mesh)
     out = run_press(demo, args.duration)
     rtf = out["realtime_factor"]
     print(f"pressed {args.force:g} N for {args.duration:g} s (realtime factor {rtf:.2f})")

@@ -3,19 +3,19 @@
 import argparse
 from pathlib import Path
 
-from afp_drake.errors import AfpInputError
 from afp_drake.studies.reproduce import reproduce
 
 
 def _run_cli(args: argparse.Namespace) -> int:
-    if args.jobs < 1:
-        raise AfpInputError(f"--jobs {args.jobs} must be ≥ 1")
-    rows = reproduce(args.out, args.jobs, args.duration)
+    rows = reproduce(args.out, args.jobs, args.duration, args.scheduler)
     print((Path(args.out) / "table.md").read_text().replace("&nbsp;", " "))
     print(f"table: {Path(args.out) / 'table.md'}, {Path(args.out) / 'table.csv'}")
     print(f"claims: {Path(args.out) / 'claims.md'}, {Path(args.out) / 'claims.csv'}")
     print(f"figure: {Path(args.out) / 'rmse_bars.png'}")
-    return 0 if all(r.get("completed", True) for r in rows) else 1
+    failed = [r for r in rows if r.get("error") or not r.get("completed", True)]
+    for r in failed:
+        print(f"failed: {r['folder']}: {r.get('error', 'did not complete')}")
+    return 1 if failed else 0
 
 
 def register_cli(subparsers) -> None:
@@ -26,7 +26,10 @@ def register_cli(subparsers) -> None:
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("--jobs", type=int, default=1, help="parallel local processes")
+    p.add_argument(
+        "--scheduler", default=None, help="a running Dask scheduler, tcp://HOST:PORT, instead"
+    )
     p.add_argument(
         "--duration",
         type=float,

@@ -28,6 +28,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         duration=args.duration,
         workers=args.workers,
         scheduler=args.scheduler,
+        allow_empty=args.allow_empty,
     )
     failed = [r for r in result.rows if r["error"]]
     print(
@@ -70,4 +71,10 @@ def register_cli(subparsers) -> None:
     )
     p.add_argument("--out", required=True, help="the study's folder")
     add_executor_arguments(p)
+    p.add_argument(
+        "--allow-empty",
+        action="store_true",
+        help="keep a run that measured nothing it claims (no contact phase, …) as a row; "
+        "without it such a run is a failed row",
+    )
     p.set_defaults(func=_run_cli)

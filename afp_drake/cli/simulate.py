@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from afp_drake.cli.common import add_preset_arguments, add_skin_argument
+from afp_drake.cli.common import add_preset_arguments, add_skin_argument, parse_placement
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.toolpaths import plan_lines
 from afp_drake.sim.config import PART_SCENARIO
@@ -43,19 +43,12 @@ def resolve_from_args(args: argparse.Namespace):
             )
         flag("scenario.courses", names_, "--courses")
     if getattr(args, "placement", None):
-        text = args.placement.strip()
-        if text == "auto":
+        placement = parse_placement(args.placement)
+        if placement is None:
             flag("cell.part.placement.auto", True, "--placement")
         else:
-            try:
-                x, y, z, yaw = (float(v) for v in text.split(","))
-            except ValueError:
-                raise AfpInputError(
-                    f"--placement {text!r}: give 'auto' or X,Y,Z,YAW_DEG (the part frame's "
-                    "origin in world, m, and its turn about z, degrees), e.g. 0.35,0,0.15,90"
-                ) from None
-            flag("cell.part.placement.p_WP", [x, y, z], "--placement")
-            flag("cell.part.placement.rpy_WP_deg", [0.0, 0.0, yaw], "--placement")
+            flag("cell.part.placement.p_WP", placement.p_WP, "--placement")
+            flag("cell.part.placement.rpy_WP_deg", placement.rpy_WP_deg, "--placement")
             flag("cell.part.placement.auto", False, "--placement")
     if getattr(args, "force", None) is not None:
         flag("controller.f_d", args.force, "--force")

@@ -23,7 +23,7 @@ Hands to the plant: the joint torque command τ (saturated, gravity feed-forward
 from afp_drake.controllers.backprop_compensator import BackpropCompensator
 from afp_drake.controllers.contact_state import ContactState
 from afp_drake.controllers.force_pi import ForcePi
-from afp_drake.controllers.hybrid_reference import HybridPositionReference  # noqa: F401
+from afp_drake.controllers.hybrid_reference import HybridPositionReference
 from afp_drake.controllers.joint_pid import JointPid
 from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCALE
 from afp_drake.controllers.perturbation_source import PerturbationSource
@@ -38,6 +38,7 @@ __all__ = [
     "ContactState",
     "FORCE_INPUT_SCALE",
     "ForcePi",
+    "HybridPositionReference",
     "JOINT_INPUT_SCALE",
     "JointPid",
     "LWA4P_EFFORT_LIMITS",

@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, State, ValueProducer
 
-from afp_drake.controllers import neural_net as nn
+import afp_drake.controllers.neural_net as nn
 from afp_drake.controllers._common import (
     USE_KERNELS,
     ArrayLike,

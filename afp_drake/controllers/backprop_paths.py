@@ -19,8 +19,8 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.systems.framework import Context, State
 
-from afp_drake.controllers import kernels
-from afp_drake.controllers import neural_net as nn
+import afp_drake.controllers.kernels as kernels
+import afp_drake.controllers.neural_net as nn
 
 UPDATE_RULES = ("backprop", "lyapunov")
 

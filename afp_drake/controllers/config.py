@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from afp_drake.controllers.joint_pid import ANTI_WINDUP
 from afp_drake.controllers.neural_net import FORCE_INPUT_SCALE, JOINT_INPUT_SCALE
 from afp_drake.errors import AfpInputError, check_vector
 
@@ -65,6 +66,15 @@ class PidConfig:
     kd: list[float] = field(default_factory=lambda: [30.0] * 6)  # N·m·s/rad
     anti_windup: str = "clamp"  # "clamp", "back_calculation" or "none"
 
+    def validate(self, prefix: str = "controller.pid") -> None:
+        """Checks every field; one AfpInputError naming `prefix`.field."""
+        for name in ("kp", "ki", "kd"):
+            check_vector(f"{prefix}.{name}", getattr(self, name), 6, nonnegative=True)
+        if self.anti_windup not in ANTI_WINDUP:
+            raise AfpInputError(
+                f"{prefix}.anti_windup = {self.anti_windup!r}; use {', '.join(ANTI_WINDUP)}"
+            )
+
 
 @dataclass
 class ForcePiConfig:
@@ -86,6 +96,15 @@ class ForcePiConfig:
     kp: list[float] = field(default_factory=lambda: [4.0])  # N/N (joint mode: N·m/N, 6 values)
     ki: list[float] = field(default_factory=lambda: [10.0])  # N/(N·s) (joint mode: 6 values)
     integral_limit: float = 100.0  # N·s
+
+    def validate(self, prefix: str = "controller.force_pi", n: int = 1) -> None:
+        """Checks every field for `n` channels; one AfpInputError naming `prefix`.field."""
+        for name in ("kp", "ki"):
+            check_vector(f"{prefix}.{name}", getattr(self, name), n, nonnegative=True)
+        if not self.integral_limit > 0:  # inf (no clamp) is allowed, NaN is not
+            raise AfpInputError(
+                f"{prefix}.integral_limit = {self.integral_limit!r} must be > 0 N·s (inf: none)"
+            )
 
 
 @dataclass
@@ -220,16 +239,11 @@ class ControllerConfig:
             raise AfpInputError(
                 f"controller.handover_time = {self.handover_time!r} must be in [0, 10] s"
             )
-        for name in ("kp", "ki", "kd"):
-            check_vector(f"controller.pid.{name}", getattr(self.pid, name), 6, nonnegative=True)
+        self.pid.validate("controller.pid")
         n_force = 1 if self.selection_mode == "task" else 6
-        for name in ("kp", "ki"):
-            check_vector(
-                f"controller.force_pi.{name}",
-                getattr(self.force_pi, name),
-                n_force,
-                nonnegative=True,
-            )
+        self.force_pi.validate("controller.force_pi", n_force)
+        if not (np.isfinite(self.mixer_damping) and self.mixer_damping > 0):
+            raise AfpInputError(f"controller.mixer_damping = {self.mixer_damping!r} must be > 0")
         check_vector("controller.joint_selection", self.joint_selection, 6)
         self.nn_position.validate("controller.nn_position", 6)
         self.nn_force.validate("controller.nn_force", n_force)

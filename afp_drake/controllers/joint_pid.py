@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import Context, State, ValueProducer
 
-from afp_drake.controllers import kernels
+import afp_drake.controllers.kernels as kernels
 from afp_drake.controllers._common import (
     USE_KERNELS,
     ArrayLike,

@@ -8,7 +8,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import Context, ValueProducer
 from scipy.linalg import lapack
 
-from afp_drake.controllers import kernels
+import afp_drake.controllers.kernels as kernels
 from afp_drake.controllers._common import (
     USE_KERNELS,
     ArrayLike,

@@ -286,6 +286,10 @@ def validate_config(config: SimulationConfig) -> None:
         )
     if not (np.isfinite(p.amplitude) and p.amplitude >= 0):
         raise AfpInputError(f"scenario.perturbation.amplitude = {p.amplitude!r} must be ≥ 0 N")
+    if not np.isfinite(p.omega):
+        raise AfpInputError(f"scenario.perturbation.omega = {p.omega!r} must be finite (rad/s)")
+    if not (np.isfinite(p.t_on) and p.t_on >= 0):
+        raise AfpInputError(f"scenario.perturbation.t_on = {p.t_on!r} must be ≥ 0 s")
     s.tow_tension.validate()
 
     c.validate()

@@ -67,7 +67,7 @@ def svg_structure(svg: str) -> tuple[set[str], set[str]]:
 
 def render_svg(dot: str) -> str:
     """SVG text from Graphviz's `dot` (through pydot)."""
-    import pydot  # heavy and optional: only drawing an SVG needs it (and Graphviz)
+    import pydot  # heavy to import: only drawing an SVG needs it (and Graphviz)
 
     (graph,) = pydot.graph_from_dot_data(dot)
     try:

@@ -3,9 +3,6 @@
 config = preset("II", test=3, controller="pid-nn")
 """
 
-import copy
-import dataclasses
-
 from afp_drake.cell.config import PartConfig
 from afp_drake.cell.workpiece import SCENARIO_COURSES
 from afp_drake.controllers.config import CONTROLLERS, LYAPUNOV_NN, TUNED_PID_GAINS
@@ -83,13 +80,3 @@ def preset(
         s.courses = ["T1"]
         s.perturbation.amplitude = TEST_AMPLITUDE_N[int(test)]
     return config
-
-
-def with_overrides(config: SimulationConfig, **changes) -> SimulationConfig:
-    """A copy with top-level fields replaced (for sweeps in notebooks)."""
-    out = copy.deepcopy(config)
-    for name, value in changes.items():
-        if not any(f.name == name for f in dataclasses.fields(out)):
-            raise AfpInputError(f"{name} is not a SimulationConfig field")
-        setattr(out, name, value)
-    return out

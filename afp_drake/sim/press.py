@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.math import RigidTransform
@@ -34,11 +35,12 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from afp_drake.cell.config import CellConfig, PartConfig
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.cell.plant import CellHandles, add_afp_cell
+from afp_drake.cell.workpiece import PartPlacement
 from afp_drake.errors import AfpInputError
+from afp_drake.paths.mesh_io import PartMesh
 from afp_drake.planning.ik import solve_tool_pose
 from afp_drake.planning.kinematics import Q_SEED_TOOL_DOWN, R_WC_from_normal_tangent
 from afp_drake.sim.presets import preset
-from afp_drake.sim.resolve import with_values
 from afp_drake.sim.scenario import course_names, part_courses, resolve_placement
 
 
@@ -61,12 +63,14 @@ def build_press_demo(
     with_sensor: bool = True,
     kp: float = 30.0,
     kd: float = 5.0,
+    part_mesh: PartMesh | None = None,
 ) -> PressDemo:
-    """The cell with the arm pressing the roller on surface point Q (normal n, feed t)."""
+    """The cell with the arm pressing the roller on surface point Q (normal n, feed t);
+    `part_mesh`: the part as planned (`PressPoint.part_mesh`), else `part.stl` as it is."""
     config = cell_config or CellConfig()
     config.part = part
     builder = DiagramBuilder()
-    cell = add_afp_cell(builder, config)
+    cell = add_afp_cell(builder, config, part_mesh)
     plant = cell.plant
     for feed in (t_W, -np.asarray(t_W)):  # either roller yaw
         X_WC = RigidTransform(R_WC_from_normal_tangent(n_W, feed), np.asarray(p_WQ, dtype=float))
@@ -123,12 +127,27 @@ def contact_force_W(cell: CellHandles, plant_context) -> np.ndarray:
     return total
 
 
+class PressPoint(NamedTuple):
+    """Where a part is pressed: the part placed, the point, its normal and feed direction
+    (world), a line saying where, and the part's mesh as planned (oriented to the tool)."""
+
+    part: PartConfig
+    p_WQ: np.ndarray
+    n_W: np.ndarray
+    t_W: np.ndarray
+    where: str
+    part_mesh: PartMesh
+
+
 def part_press_point(
-    part: PartConfig, point_P=None, course: str = "", placement: str = ""
-) -> tuple[PartConfig, np.ndarray, np.ndarray, np.ndarray, str]:
-    """(part placed, p_WQ, n_W, t_W, a line saying where): the part placed as a part's
-    simulation places it, and the press point: the middle of `course` (default: the
-    part's middle course) or the surface point nearest `point_P` (part frame, m)."""
+    part: PartConfig,
+    point_P=None,
+    course: str = "",
+    placement: PartPlacement | None = None,
+) -> PressPoint:
+    """The part placed as a part's simulation places it (searched, unless `placement` is
+    given), and the press point: the middle of `course` (default: the part's middle course)
+    or the surface point nearest `point_P` (part frame, m)."""
 
     config = preset("part")
     config.cell.part = dataclasses.replace(
@@ -138,22 +157,8 @@ def part_press_point(
     )
     if course:
         config.scenario.courses = [course]
-    if placement and placement != "auto":
-        try:
-            x, y, z, yaw = (float(v) for v in placement.split(","))
-        except ValueError:
-            raise AfpInputError(
-                f"--placement {placement!r}: give 'auto' or X,Y,Z,YAW_DEG (m, deg)"
-            ) from None
-        config = with_values(
-            config,
-            {
-                "cell.part.placement.p_WP": [x, y, z],
-                "cell.part.placement.rpy_WP_deg": [0.0, 0.0, yaw],
-                "cell.part.placement.auto": False,
-            },
-            "--placement",
-        )
+    if placement is not None:  # as given (else searched, as simulate searches)
+        config.cell.part.placement = placement
     config, choice = resolve_placement(config)
     X_WP = config.cell.part.placement.X_WP()
     R_WP = X_WP.rotation().matrix()
@@ -190,7 +195,7 @@ def part_press_point(
         where = f"the surface point {np.round(p_P, 4).tolist()} m (part frame) nearest --point"
     how = choice.describe() if choice is not None else "placement from --placement"
     line = f"pressing at {where}; {how}"
-    return config.cell.part, X_WP @ p_P, R_WP @ n_P, R_WP @ t_P, line
+    return PressPoint(config.cell.part, X_WP @ p_P, R_WP @ n_P, R_WP @ t_P, line, mesh)
 
 
 def run_press(demo: PressDemo, duration: float) -> dict:

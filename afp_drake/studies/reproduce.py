@@ -19,7 +19,7 @@ from afp_drake.sim.presets import preset
 from afp_drake.sim.resolve import with_values
 from afp_drake.studies.claims import write_claims
 from afp_drake.studies.paper_figures import comparison_figures, rmse_bars
-from afp_drake.studies.runner import RunPoint, make_executor, make_point, run_points
+from afp_drake.studies.runner import RunPoint, check_workers, make_executor, make_point, run_points
 
 #: Runs that are not presets, for the paper's claims (claims.md): name → (the preset
 #: controller it starts from, the fields it changes).
@@ -90,13 +90,18 @@ def make_points(duration: float = 0.0) -> list[RunPoint]:
     return points
 
 
-def reproduce(out_dir: str | Path, jobs: int = 1, duration: float = 0.0) -> list[dict]:
-    """Runs RUNS (in `jobs` processes) into out_dir/runs/ and writes the tables, the claims
-    and the paper's figures. Returns one row (the run's summary) per run."""
+def reproduce(
+    out_dir: str | Path, jobs: int = 1, duration: float = 0.0, scheduler: str | None = None
+) -> list[dict]:
+    """Runs RUNS (in `jobs` local processes, or on the Dask `scheduler`) into out_dir/runs/
+    and writes the tables, the claims and the paper's figures. Returns one row (the run's
+    summary) per run."""
+    check_workers(jobs, "--jobs")
     out = Path(out_dir)
     points = make_points(duration)
-    print(f"reproduce: {len(points)} runs with {jobs} process(es)", file=sys.stderr)
-    with make_executor(jobs, kind="local") as executor:
+    where = f"on {scheduler}" if scheduler else f"with {jobs} process(es)"
+    print(f"reproduce: {len(points)} runs {where}", file=sys.stderr)
+    with make_executor(jobs, scheduler, kind="local") as executor:
         summaries, _ = run_points(
             points, out, executor, keep_logs=True, name="reproduce", figures=True, resume=False
         )
@@ -155,7 +160,7 @@ def write_tables(rows: list[dict], out: Path) -> None:
             if r["scenario"] == "II"
             else f"Scenario I {r['controller']}"
         )
-        if "error" in r and "rmse_xyz_m" not in r:
+        if r.get("error"):  # did not complete, or measured nothing (sim/sanity.py)
             lines.append(f"| {name} | failed: {r['error']} |" + " |" * (len(COLUMNS) - 1))
             csv_rows.append({"run": name, "error": r["error"]})
             continue

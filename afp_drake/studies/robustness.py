@@ -30,7 +30,7 @@ import numpy as np
 from afp_drake.controllers.config import CONTROLLERS
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.resolve import preset_label, resolve_config, with_values
-from afp_drake.studies.runner import make_executor, make_point, run_points
+from afp_drake.studies.runner import check_workers, make_executor, make_point, run_points
 
 #: The cases of the standard set: name → (what it is, its magnitude and why, the dotted
 #: fields it sets over the preset). One disturbance each; docs/design.md §2.8.
@@ -331,18 +331,24 @@ def robustness(
     workers: int = 2,
     scheduler: str | None = None,
     progress: bool = True,
+    allow_empty: bool = False,
 ) -> RobustnessResult:
     """Runs the study and writes robustness.csv, robustness.md and robustness.png."""
 
-    if workers < 1:
-        raise AfpInputError(f"--workers {workers} must be ≥ 1")
+    check_workers(workers)
     cases = list(cases) if cases else list(CASES)
     points = make_points(scenario, test, list(controllers), cases, sets, duration)
     out = Path(out)
     t0 = time.perf_counter()
     with make_executor(workers, scheduler) as executor:
         summaries, ran = run_points(
-            points, out, executor, keep_logs=False, progress=progress, name="robustness"
+            points,
+            out,
+            executor,
+            keep_logs=False,
+            progress=progress,
+            name="robustness",
+            allow_empty=allow_empty,
         )
     wall = time.perf_counter() - t0
     rows = table_rows(points, summaries)

@@ -181,12 +181,17 @@ class DaskExecutor:
         return self._as_completed(futures) if futures else iter(())
 
 
+def check_workers(workers: int, flag: str = "--workers") -> None:
+    """A study's worker count, checked before anything runs."""
+    if not workers >= 1:
+        raise AfpInputError(f"{flag} {workers} must be ≥ 1")
+
+
 def make_executor(workers: int = 2, scheduler: str | None = None, kind: str = "dask"):
     """The executor of a study: Dask (`kind` "dask", the default of sweep and robustness,
     or any `scheduler`), a local process pool ("local") or this process ("serial"; also
     "local" with one worker)."""
-    if workers < 1:
-        raise AfpInputError(f"--workers {workers} must be ≥ 1")
+    check_workers(workers)
     if scheduler or kind == "dask":
         return DaskExecutor(workers, scheduler)
     if kind == "local" and workers > 1:
@@ -250,6 +255,8 @@ def run_points(
                 f"(elapsed {elapsed:.0f} s, about {left:.0f} s left)",
                 file=sys.stderr,
             )
+            for line in summary.get("warnings", [])[0 if summary.get("measured", True) else 1 :]:
+                print(f"{name}:   warning: {line}", file=sys.stderr)  # the guard's, as simulate
     return summaries, len(todo)
 
 

@@ -32,7 +32,14 @@ import yaml
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import SimulationConfig
 from afp_drake.sim.resolve import LABEL_KEYS, parse_set, with_values
-from afp_drake.studies.runner import cell_value, make_executor, make_point, point_label, run_points
+from afp_drake.studies.runner import (
+    cell_value,
+    check_workers,
+    make_executor,
+    make_point,
+    point_label,
+    run_points,
+)
 from afp_drake.studies.sweep_plots import sweep_figures
 
 #: The summary's headline metrics, plotted by the sweep's figures.
@@ -128,8 +135,7 @@ def sweep(
         allow_empty: keep a run that measured nothing it claims (no contact phase, …:
             afp_drake.sim.sanity) as a point instead of recording it as failed.
     """
-    if workers < 1:
-        raise AfpInputError(f"--workers {workers} must be ≥ 1")
+    check_workers(workers)
     if random < 0:
         raise AfpInputError(f"--random {random} must be ≥ 0 (0: every point of the grid)")
     if duration is not None:

@@ -9,6 +9,7 @@ import json
 
 import numpy as np
 import pytest
+from part_runs import part_config
 from pydrake.systems.framework import DiagramBuilder
 
 from afp_drake.cell.config import CellConfig
@@ -21,24 +22,9 @@ from afp_drake.planning.clearance import FastIk
 from afp_drake.planning.placement import check_courses, choose_placement
 from afp_drake.planning.reference import CoursePath
 from afp_drake.sim.presets import preset
-from afp_drake.sim.resolve import resolve_config, with_values
+from afp_drake.sim.resolve import resolve_config
 from afp_drake.sim.scenario import course_names, part_courses, resolve_placement
 from afp_drake.sim.simulation import AfpSimulation, run_simulation
-
-#: A short run: courses of about 60 mm at 25 mm/s with a 0.5 s feed ramp. The landing
-#: weighs much more in a course this short than in a real one (0.86 mm on the first
-#: course of a 60 mm cylinder section, 0.23 mm on the second); the bars of a full run on
-#: parts of other shapes are measured by benchmarks/own_parts.py.
-SHORT = {
-    "trajectory.feed_rate": 0.025,
-    "trajectory.feed_ramp": 0.5,
-    "scenario.course_end_margin": 0.01,
-}
-
-
-def part_config(stl, **values):
-    config = preset("part", controller="pid-nn")
-    return with_values(config, {"cell.part.stl": str(stl), **SHORT, **values})
 
 
 @pytest.fixture(scope="module")
@@ -188,14 +174,14 @@ def test_press_part_places_it_as_simulate_does_and_reaches_the_force(parts):
     from afp_drake.cell.config import PartConfig
     from afp_drake.sim.press import build_press_demo, part_press_point, run_press
 
-    part, p_WQ, n_W, t_W, where = part_press_point(PartConfig(stl=str(parts["cylinder"])))
+    part, p_WQ, n_W, t_W, where, mesh = part_press_point(PartConfig(stl=str(parts["cylinder"])))
     config, _ = resolve_placement(part_config(parts["cylinder"]))
     assert part.placement.p_WP == pytest.approx(config.cell.part.placement.p_WP)
     assert "its middle" in where
-    out = run_press(build_press_demo(part, p_WQ, n_W, t_W, 10.0), 2.0)
+    out = run_press(build_press_demo(part, p_WQ, n_W, t_W, 10.0, part_mesh=mesh), 2.0)
     assert out["contact_force_N"] == pytest.approx(10.0, rel=0.05)
     # --point is in the part's frame: the top of the cylinder section is its z = 0.
-    part, p_WQ, n_W, _, _ = part_press_point(
+    part, p_WQ, n_W, *_ = part_press_point(
         PartConfig(stl=str(parts["cylinder"])), point_P=[0.0, 0.0, 0.02]
     )
     X_WP = part.placement.X_WP()

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from test_own_part import part_config
+from part_runs import part_config
 
 from afp_drake.cli import main
 from afp_drake.errors import AfpInputError

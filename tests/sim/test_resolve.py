@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from afp_drake.cli import main
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import TEST_AMPLITUDE_N
 from afp_drake.sim.config_io import save_config
@@ -225,3 +226,19 @@ def test_each_controller_preset_builds_what_it_names(controller, nn):
     np.testing.assert_array_equal(pid._params(context).kp, expected_kp)
     r = resolve_config(controller=controller)
     assert r.config.controller.type == controller and r.label.endswith(controller)
+
+
+def test_a_blade_course_named_like_a_paper_label_is_told_apart(tmp_path, capsys):
+    """T03 is the bundled blade's third course, the paper's T3 is T24: a note says so, and
+    Scenario II's start, unreachable from T03, names the course, the offset and the fix."""
+    resolved = resolve_config("I", None, None, None, {"scenario.courses": ["T03", "T1"]})
+    assert resolved.conflicts == [
+        "scenario.courses: T03 is the bundled blade's course T03, not the paper's T3 (which "
+        "is T24); write T3 for the paper's"
+    ]
+    assert resolve_config("I", None, None, None, {"scenario.courses": ["T3"]}).conflicts == []
+    code = main(["simulate", "--scenario", "II", "--courses", "T03", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "course T03" in err and "scenario.initial_offset = [0.0, -0.1, 0.134357] m" in err
+    assert "not the paper's T3 (which is T24)" in err and "scenario.approach=planned" in err
