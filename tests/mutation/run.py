@@ -66,6 +66,8 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/cell/test_cell.py",
         "tests/cell/test_ft_kernel.py",
     ),
+    "afp_drake/paths/surface_normals.py": ("tests/paths/test_surface_normals.py",),
+    "afp_drake/sim/sanity.py": ("tests/sim/test_sanity.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
         "tests/sim/test_metrics_two_courses.py",

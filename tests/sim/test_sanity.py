@@ -76,3 +76,47 @@ def test_a_study_point_that_measured_nothing_is_a_failed_point(tmp_path):
         again, ran = run_points([point], tmp_path, executor, progress=False)
     assert ran == 0 and again[point.run_id]["error"] == row["error"]
     assert with_verdict({"measured": True, "warnings": []}) == {"measured": True, "warnings": []}
+
+
+def test_the_warnings_say_exactly_what_was_found():
+    none = {**GOOD, "contact_phase_s": 0.0, "force_mean_n": math.nan, "sim_time_s": 1.5}
+    assert check_run(none)[0] == [
+        "no contact phase: the roller never touched the part on a course in the 1.5 s run, so "
+        "the path and force metrics are NaN (a longer --duration, or --duration 0 for the "
+        "approach and one pass)"
+    ]
+    assert check_run({**GOOD, "force_mean_n": -2.0})[0] == [
+        "the mean contact force is -2 N, negative: the part pulls the roller (a skin whose "
+        "normals face away from the tool?)"
+    ]
+    assert check_run({**GOOD, "all_finite": False})[0] == [
+        "the run's signals are not all finite: it diverged"
+    ]
+    rows = [{"course": "T30", "alias": "T2", "reached": False}, {"course": "T24", "contact": False}]
+    assert check_run({**GOOD, "per_course": rows})[0] == [
+        "course T30 (T2) was never reached: the run ended before it",
+        "course T24 was reached but never touched",
+    ]
+    assert check_run({**GOOD, "contact_phase_s": 0.5})[0] == [
+        "the contact phase lasted 0.5 s, under 5 s: the landing dominates its figures (force "
+        "RMSE above all); run the whole pass (--duration 0) to judge the controller"
+    ]
+
+
+@pytest.mark.parametrize(
+    "change, warned, measured",
+    [
+        ({"force_mean_n": 0.0}, False, True),  # not negative
+        ({"force_mean_n": 0.5}, False, True),
+        ({"contact_phase_s": 0.5}, True, True),  # short, but a contact phase
+        ({"contact_phase_s": SHORT_CONTACT_S}, False, True),  # not under the bar
+        ({"per_course": [{"course": "T36"}]}, False, True),  # a row without the flags
+        ({"per_course": []}, False, True),
+    ],
+)
+def test_the_guards_boundaries(change, warned, measured):
+    summary = {**GOOD, **change}
+    assert check_run(summary) == (check_run(summary)[0], measured)
+    assert bool(check_run(summary)[0]) is warned
+    summary.pop("per_course")
+    assert check_run(summary)[1] is measured  # a summary without per_course
