@@ -17,7 +17,6 @@ def _run_cli(args: argparse.Namespace) -> int:
 
 
 def register_cli(subparsers) -> None:
-
     p = subparsers.add_parser(
         "diagram",
         help="draw the Drake diagram of a run (systems and connections) as SVG or DOT",

@@ -43,7 +43,6 @@ def _run_cli(args: argparse.Namespace) -> int:
 
 
 def register_cli(subparsers) -> None:
-
     p = subparsers.add_parser(
         "robustness",
         help="the standard disturbance cases for several controllers on Dask; "

@@ -40,7 +40,6 @@ def _run_cli(args: argparse.Namespace) -> int:
 
 
 def register_cli(subparsers) -> None:
-
     p = subparsers.add_parser(
         "sweep",
         help="run a grid (or random points) of configurations on Dask; results.csv, figures",

@@ -116,7 +116,7 @@ def test_the_warnings_say_exactly_what_was_found():
 )
 def test_the_guards_boundaries(change, warned, measured):
     summary = {**GOOD, **change}
-    assert check_run(summary) == (check_run(summary)[0], measured)
-    assert bool(check_run(summary)[0]) is warned
+    warnings, ok = check_run(summary)
+    assert ok is measured and bool(warnings) is warned
     summary.pop("per_course")
     assert check_run(summary)[1] is measured  # a summary without per_course
