@@ -84,6 +84,69 @@ class PartConfig:
 
 
 @dataclass
+class IdentifiedCell:
+    """What commissioning identified (`afp-drake commission`, `sim.commission`), which the
+    controller's models use in place of the nominal ones; every field empty or 0 (the
+    default) keeps the nominal model. The plant itself never reads these."""
+
+    #: kg: the tool the F/T sensor carries (head, roller and any load), which replaces the
+    #: nominal head in gravity compensation and in the sensor's weight removal; 0: nominal.
+    tool_mass: float = 0.0
+    p_SToolcm: list[float] = field(default_factory=list)  # m, the tool's COM in S
+    ft_force_offset: list[float] = field(default_factory=list)  # N in S, taken off the reading
+    ft_force_drift: list[float] = field(default_factory=list)  # N/s in S, taken off × t
+    ft_torque_offset: list[float] = field(default_factory=list)  # N·m in S, taken off
+    #: Joint friction as identified, per joint (6 values each; for the controllers):
+    #: τ_f = F_v v + [F_c + (F_s − F_c) exp(−(v/v_s)²)] sign(v).
+    friction_coulomb: list[float] = field(default_factory=list)  # F_c, N·m
+    friction_static: list[float] = field(default_factory=list)  # F_s, N·m
+    friction_viscous: list[float] = field(default_factory=list)  # F_v, N·m·s/rad
+    friction_stribeck_velocity: list[float] = field(default_factory=list)  # v_s, rad/s
+
+    def has_tool(self) -> bool:
+        return self.tool_mass > 0
+
+    def has_tare(self) -> bool:
+        return any(self.ft_force_offset) or any(self.ft_force_drift) or any(self.ft_torque_offset)
+
+    def tare_at(self, t: float) -> np.ndarray:
+        """The wrench [F; M] (S) the sensor's reading is corrected by at time t."""
+        w = np.zeros(6)
+        if self.ft_force_offset:
+            w[:3] += self.ft_force_offset
+        if self.ft_force_drift:
+            w[:3] += np.asarray(self.ft_force_drift) * t
+        if self.ft_torque_offset:
+            w[3:] += self.ft_torque_offset
+        return w
+
+    def validate(self, prefix: str = "cell.identified") -> None:
+        m = self.tool_mass
+        if not (np.isfinite(m) and 0.0 <= m <= 10.0):
+            raise AfpInputError(f"{prefix}.tool_mass = {m!r} must be in [0, 10] kg (0: nominal)")
+        if m > 0 and len(self.p_SToolcm) != 3:
+            raise AfpInputError(
+                f"{prefix}.p_SToolcm = {self.p_SToolcm} needs 3 values with tool_mass > 0"
+            )
+        for name, n, top in (
+            ("p_SToolcm", 3, 0.5),
+            ("ft_force_offset", 3, 50.0),
+            ("ft_force_drift", 3, 1.0),
+            ("ft_torque_offset", 3, 5.0),
+            ("friction_coulomb", 6, 100.0),
+            ("friction_static", 6, 100.0),
+            ("friction_viscous", 6, 500.0),
+            ("friction_stribeck_velocity", 6, 10.0),
+        ):
+            v = getattr(self, name)
+            if v and (len(v) != n or not np.isfinite(v).all() or np.abs(v).max() > top):
+                raise AfpInputError(
+                    f"{prefix}.{name} = {list(v)} must be empty or {n} finite values "
+                    f"within ±{top:g}"
+                )
+
+
+@dataclass
 class CellConfig:
     """Plant settings and what the cell holds."""
 
@@ -100,6 +163,8 @@ class CellConfig:
     joint_friction: JointFrictionConfig = field(default_factory=JointFrictionConfig)
     #: A payload on the head that the controller's models do not know (off: mass 0).
     payload: PayloadConfig = field(default_factory=PayloadConfig)
+    #: What commissioning identified, for the controller's models (empty: nominal).
+    identified: IdentifiedCell = field(default_factory=IdentifiedCell)
 
 
 def _positive(name: str, value: float) -> None:
@@ -165,6 +230,7 @@ def validate_cell_config(config: CellConfig) -> None:
         )
     config.joint_friction.validate()
     config.payload.validate()
+    config.identified.validate()
     if config.payload.mass > 0 and not config.with_head:
         raise AfpInputError("cell.payload.mass > 0 needs the head (cell.with_head: true)")
     if config.joint_damping and (

@@ -137,10 +137,12 @@ class ForceTorqueSensor(LeafSystem):
         config: FtSensorConfig | None = None,
         M_SSo_S: np.ndarray | None = None,
         compiled: bool = USE_KERNELS,
+        tare=None,
     ):
         """compiled: an ideal sensor (no noise, filter or delay) computes its reading and
         outputs with the kernel `ft_kernel.ft_measurement` (default); False, or any
-        processing, runs the numpy reference."""
+        processing, runs the numpy reference. tare: the offsets commissioning identified
+        (`cell.config.IdentifiedCell`, its `tare_at(t)`), taken off the reading."""
         super().__init__()
         self._config = config or FtSensorConfig()
         self._config.validate()
@@ -176,7 +178,10 @@ class ForceTorqueSensor(LeafSystem):
         self._tool_mass = float(tool_mass)
         self._has_bias = self._config.has_bias()
         self._mc = self._tool_mass * self._p_SCm  # the tool's first moment of mass, kg·m
-        self._compiled = bool(compiled) and not self._config.any_processing()
+        self._tare = tare if tare is not None and tare.has_tare() else None
+        self._compiled = (
+            bool(compiled) and not self._config.any_processing() and self._tare is None
+        )
         if self._compiled:
             self._kernel_constants = (
                 np.ascontiguousarray(self._R_BS),
@@ -302,6 +307,8 @@ class ForceTorqueSensor(LeafSystem):
         out = value.get_mutable_value()
         R_WS = self._R_WS(context)
         out[:6] = self._measured_S(context, R_WS)
+        if self._tare is not None:
+            out[:6] -= self._tare.tare_at(context.get_time())
         out[6:] = R_WS.ravel()
 
     def _processed_now(self, context: Context, R_WS: np.ndarray | None = None) -> np.ndarray:

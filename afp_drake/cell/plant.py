@@ -155,9 +155,14 @@ def add_afp_cell(
 
     plant.Finalize()
     _filter_self_collisions(plant, scene_graph, [m for m in (arm, head) if m is not None])
+    extra = None
     if head is not None:
-        # The F/T tool model: the nominal tool, without a payload the model does not know.
+        # The F/T tool model: the nominal tool, without a payload the model does not know,
+        # or the tool as commissioning identified it.
         tool_mass, p_SToolcm, M_tool = _distal_mass_properties(plant, ft_weld, exclude=payload)
+        extra = identified_extra_load(config, tool_mass, p_SToolcm)
+        if extra is not None:
+            tool_mass, p_SToolcm, M_tool = _with_point_mass(tool_mass, p_SToolcm, M_tool, *extra)
     return CellHandles(
         plant=plant,
         scene_graph=scene_graph,
@@ -175,7 +180,9 @@ def add_afp_cell(
         X_WP=X_WP,
         arm_joints=arm_joints,
         config=config,
-        model_plant=_model_plant(config) if payload is not None else None,
+        model_plant=(
+            nominal_model_plant(config, extra) if payload is not None or extra is not None else None
+        ),
         X_WP_nominal=X_WP_nominal,
     )
 
@@ -198,17 +205,64 @@ def _add_payload(plant: MultibodyPlant, head: ModelInstanceIndex, payload: Paylo
     return body
 
 
-def _model_plant(config: CellConfig) -> MultibodyPlant:
+def nominal_model_plant(config: CellConfig, extra=None, damping: bool = True) -> MultibodyPlant:
     """The controller's model: arm + nominal head (no payload, no geometry, no part),
-    the same joints in the same order as the plant's."""
+    the same joints in the same order as the plant's; `extra` = (mass, p_S) adds the
+    load commissioning identified beyond the nominal head, a point mass at p_S in S.
+    damping=False leaves the joints' viscous damping out (a rigid-body model only)."""
     model = MultibodyPlant(config.time_step)
     parser = Parser(model)
     (arm,) = parser.AddModels(str(ARM_URDF))
+    if not damping:
+        for name in ARM_JOINTS:
+            model.GetJointByName(name, arm).set_default_damping(0.0)
     model.WeldFrames(model.world_frame(), model.GetFrameByName("base_link", arm))
     (head,) = parser.AddModels(str(HEAD_URDF))
     model.WeldFrames(model.GetFrameByName("flange", arm), model.GetFrameByName("afp_adapter", head))
+    if extra is not None:
+        mass, p_S = extra
+        body = model.AddRigidBody(
+            "identified_load", head, SpatialInertia.SolidSphereWithMass(float(mass), POINT_RADIUS)
+        )
+        S = model.GetJointByName(FT_WELD_JOINT, head).frame_on_child()
+        model.WeldFrames(S, body.body_frame(), RigidTransform(np.asarray(p_S, dtype=float)))
     model.Finalize()
     return model
+
+
+def tool_mass_properties(plant: MultibodyPlant) -> tuple[float, np.ndarray]:
+    """Mass (kg) and COM in S (m) of what the F/T weld of `plant` carries."""
+    mass, p_SCm, _ = _distal_mass_properties(plant, plant.GetJointByName(FT_WELD_JOINT))
+    return mass, p_SCm
+
+
+#: The identified load is a small solid sphere of this radius (m) at its centre of mass.
+POINT_RADIUS = 1e-3
+#: Below this difference from the nominal tool mass (kg) the identified load adds nothing.
+MIN_EXTRA_MASS = 1e-4
+
+
+def identified_extra_load(config: CellConfig, nominal_mass: float, nominal_com: np.ndarray):
+    """(mass, p_S) of the load commissioning found beyond the nominal tool (a point mass in
+    S), or None: none identified, or within MIN_EXTRA_MASS of the nominal mass (a
+    lighter tool than nominal cannot be a point mass; the nominal model is kept)."""
+    ident = config.identified
+    if not ident.has_tool():
+        return None
+    dm = ident.tool_mass - nominal_mass
+    if dm < MIN_EXTRA_MASS:
+        return None
+    dh = ident.tool_mass * np.asarray(ident.p_SToolcm, dtype=float) - nominal_mass * nominal_com
+    return dm, dh / dm
+
+
+def _with_point_mass(mass, p_SCm, M_SSo_S, dm, p_S):
+    """The tool's mass, COM and spatial inertia about So in S with a point mass dm at p_S."""
+    M = M_SSo_S.copy()
+    point = SpatialInertia.SolidSphereWithMass(float(dm), POINT_RADIUS)
+    M += point.Shift(-np.asarray(p_S, dtype=float)).CopyToFullMatrix6()
+    total = mass + dm
+    return total, (mass * np.asarray(p_SCm) + dm * np.asarray(p_S)) / total, M
 
 
 def add_afp_head(

@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = tuple(
         "blade",
         "paths",
         "simulate",
+        "commission",
         "config",
         "reproduce",
         "claims",

@@ -58,6 +58,8 @@ def resolve_from_args(args: argparse.Namespace):
         flag("scenario.skip_unreachable", True, "--skip-unreachable")
     if getattr(args, "skin", None):
         flag("scenario.toolpaths.skin", args.skin, "--skin")
+    if getattr(args, "commission", False):
+        flag("commission.enabled", True, "--commission")
     if args.duration is not None:
         if not (np.isfinite(args.duration) and args.duration >= 0):
             raise AfpInputError(
@@ -172,6 +174,13 @@ def register_cli(subparsers) -> None:
         action="store_true",
         help="exit 0 even when the run measured nothing it claims (no contact phase, a "
         "negative contact force, non-finite results: exit 3 otherwise); the warnings stay",
+    )
+    p.add_argument(
+        "--commission",
+        action="store_true",
+        help="commission the cell first (tool load, F/T offsets, joint friction from its own "
+        "sensors, as `afp-drake commission`) and lay with what it found; the summary "
+        "reports the identified values and their errors (sets commission.enabled)",
     )
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

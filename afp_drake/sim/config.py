@@ -33,6 +33,7 @@ from afp_drake.controllers.config import ControllerConfig
 from afp_drake.errors import AfpInputError, check_vector
 from afp_drake.paths.toolpaths import SKINS, ToolpathParams
 from afp_drake.planning.trajectory import TrajectoryConfig
+from afp_drake.sim.commission_config import CommissionConfig
 
 SCENARIOS = ("I", "II")
 #: The scenario of a user's part (`afp-drake simulate --part PART.stl`): its own courses,
@@ -172,6 +173,8 @@ class SimulationConfig:
         default_factory=lambda: FtSensorConfig(inertia_compensation=True)
     )
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    #: Commissioning: identify the tool load, the F/T offsets and the joints' friction.
+    commission: CommissionConfig = field(default_factory=CommissionConfig)
     log_period: float = 1e-3  # s
     realtime_rate: float = 0.0  # 0: as fast as possible
 
@@ -296,6 +299,7 @@ def validate_config(config: SimulationConfig) -> None:
     validate_cell_config(config.cell)
     config.ft_sensor.validate()
     config.trajectory.validate()
+    config.commission.validate()
     if not config.cell.part.stl:
         raise AfpInputError(
             "cell.part.stl is empty; give the part's STL file (afp-drake simulate --part "

@@ -179,6 +179,7 @@ def _add_sensing(
             cell.p_SToolcm,
             config.ft_sensor,
             cell.M_SToolSo_S,
+            tare=config.cell.identified,
         ),
     )
     connect_ft_sensor(builder, plant, ft)

@@ -124,6 +124,8 @@ def format_summary(summary: dict) -> str:
             f"  part: {Path(part['stl']).name} at p_WP {np.round(part['p_WP'], 4).tolist()} m, "
             f"yaw {part['rpy_WP_deg'][2]:g}°, {how}"
         )
+    if summary.get("commissioning"):
+        lines += ["  " + line for line in commission_lines(summary["commissioning"])]
     for skipped in summary.get("skipped_courses", []):
         lines.append(f"  skipped: {skipped['message']}")
     no_contact = summary.get("contact_phase_s", 1.0) == 0.0
@@ -187,3 +189,37 @@ def write_run_folder(result, out: Path, keep_log=True, figures=True, meshcat=Non
         result.files["replay"] = str(html)
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     result.files["summary"] = str(out / "summary.json")
+
+
+def _worst_pct(values) -> str:
+    a = np.asarray(values, dtype=float)
+    return f"{np.nanmax(a) * 100:.2g} %" if np.isfinite(a).any() else "n/a"
+
+
+def commission_lines(report: dict) -> list[str]:
+    """What commissioning found, for the terminal and the run's summary.txt."""
+    e = report.get("errors", {})
+    ident = report.get("identified", {})
+    lines = [
+        f"commissioning: {', '.join(report.get('steps', []))}; "
+        f"{report.get('sim_time_s', 0.0):.1f} s simulated, "
+        f"{report.get('wall_time_s', 0.0):.0f} s wall"
+    ]
+    if "tool_load" in report:
+        com_mm = np.round(np.asarray(ident["p_SToolcm"]) * 1e3, 2).tolist()
+        offset = np.round(ident["ft_force_offset"], 3).tolist()
+        lines.append(
+            f"  tool {ident['tool_mass']:.4f} kg, COM {com_mm} mm in S, F/T offset {offset} N "
+            f"(condition number {report['tool_load']['condition_number']:.3g}); error: mass "
+            f"{e['tool_mass_kg'] * 1e3:+.2f} g, COM {e['tool_com_m'] * 1e3:.3f} mm, "
+            f"offset {e['ft_force_offset_n']:.4f} N"
+        )
+    if "joint_friction" in report:
+        coulomb = np.round(ident["friction_coulomb"], 2).tolist()
+        viscous = np.round(ident["friction_viscous"], 2).tolist()
+        lines.append(
+            f"  friction: Coulomb {coulomb} N·m, viscous {viscous} N·m·s/rad; worst error: "
+            f"Coulomb {_worst_pct(e.get('friction_coulomb_rel', []))}, "
+            f"viscous {_worst_pct(e.get('friction_viscous_rel', []))}"
+        )
+    return lines
