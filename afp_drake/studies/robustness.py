@@ -102,6 +102,17 @@ CASES: dict[str, tuple[str, dict]] = {
     ),
 }
 
+#: The cases run again with commissioning first (`afp-drake commission`: the tool load,
+#: the F/T offsets and the joints' friction identified from the cell's own sensors, the
+#: identified cell in the controller's models): the same disturbance, side by side.
+COMMISSIONED = ("payload", "ft_bias", "joint_friction")
+for _name in COMMISSIONED:
+    _what, _fields = CASES[_name]
+    CASES[f"{_name}+commission"] = (
+        f"{_what}; commissioned first (docs/commissioning.md)",
+        {**_fields, "commission.enabled": True},
+    )
+
 #: Simulated seconds of each run of the standard study: the approach (first contact at
 #: 2.6 s) and the course's first 7.4 s, 28 % of Test 3's 29 s pass: the 44 runs fit in
 #: 30 min with 2 workers on this 2-core machine (docs/results.md). `--duration 0` runs whole passes.
