@@ -179,9 +179,7 @@ class ForceTorqueSensor(LeafSystem):
         self._has_bias = self._config.has_bias()
         self._mc = self._tool_mass * self._p_SCm  # the tool's first moment of mass, kg·m
         self._tare = tare if tare is not None and tare.has_tare() else None
-        self._compiled = (
-            bool(compiled) and not self._config.any_processing() and self._tare is None
-        )
+        self._compiled = bool(compiled) and not self._config.any_processing() and self._tare is None
         if self._compiled:
             self._kernel_constants = (
                 np.ascontiguousarray(self._R_BS),

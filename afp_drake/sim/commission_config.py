@@ -32,9 +32,11 @@ class CommissionConfig:
     friction_travel: float = 0.3  # rad, at most, of each constant-speed move
     #: m: the least distance from the roller to the part any commissioning pose keeps.
     clearance: float = 0.04
-    #: The drives' position loop for the commissioning moves (JointPid), per joint.
+    #: N·m/rad: the drives' position loop for the commissioning moves (JointPid), per joint.
     kp: list[float] = field(default_factory=lambda: [2000.0, 2000.0, 1500.0, 1000.0, 300.0, 300.0])
+    #: N·m/(rad·s): its integral gain, per joint.
     ki: list[float] = field(default_factory=lambda: [4000.0, 4000.0, 3000.0, 2000.0, 600.0, 600.0])
+    #: N·m·s/rad: its damping gain, per joint.
     kd: list[float] = field(default_factory=lambda: [100.0, 100.0, 80.0, 60.0, 15.0, 15.0])
 
     def validate(self, prefix: str = "commission") -> None:
