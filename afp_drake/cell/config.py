@@ -102,6 +102,13 @@ class IdentifiedCell:
     friction_static: list[float] = field(default_factory=list)  # F_s, N·m
     friction_viscous: list[float] = field(default_factory=list)  # F_v, N·m·s/rad
     friction_stribeck_velocity: list[float] = field(default_factory=list)  # v_s, rad/s
+    #: The part's pose X_WP as registered by touch, which the courses are planned on in
+    #: place of `cell.part.placement` (empty: the placement).
+    part_p_WP: list[float] = field(default_factory=list)  # m
+    part_rpy_WP_deg: list[float] = field(default_factory=list)  # degrees
+
+    def has_part_pose(self) -> bool:
+        return bool(self.part_p_WP)
 
     def has_tool(self) -> bool:
         return self.tool_mass > 0
@@ -128,6 +135,11 @@ class IdentifiedCell:
             raise AfpInputError(
                 f"{prefix}.p_SToolcm = {self.p_SToolcm} needs 3 values with tool_mass > 0"
             )
+        if bool(self.part_p_WP) != bool(self.part_rpy_WP_deg):
+            raise AfpInputError(
+                f"{prefix}.part_p_WP and part_rpy_WP_deg go together (got {self.part_p_WP} "
+                f"and {self.part_rpy_WP_deg})"
+            )
         for name, n, top in (
             ("p_SToolcm", 3, 0.5),
             ("ft_force_offset", 3, 50.0),
@@ -137,6 +149,8 @@ class IdentifiedCell:
             ("friction_static", 6, 100.0),
             ("friction_viscous", 6, 500.0),
             ("friction_stribeck_velocity", 6, 10.0),
+            ("part_p_WP", 3, 10.0),
+            ("part_rpy_WP_deg", 3, 360.0),
         ):
             v = getattr(self, name)
             if v and (len(v) != n or not np.isfinite(v).all() or np.abs(v).max() > top):
@@ -261,3 +275,13 @@ def missing_part_message(part: PartConfig, field_name: str = "cell.part.stl") ->
         f"{field_name}: {part.stl}: file not found (looked in the project root "
         f"{PROJECT_ROOT} and the current directory {Path.cwd()})"
     )
+
+
+def planning_pose(config: CellConfig) -> RigidTransform:
+    """The part's pose the courses are planned on: as registered by touch
+    (`cell.identified.part_p_WP`) if it was, else its placement."""
+    ident = config.identified
+    if ident.has_part_pose():
+        R = RollPitchYaw(np.radians(ident.part_rpy_WP_deg)).ToRotationMatrix()
+        return RigidTransform(R, np.asarray(ident.part_p_WP, dtype=float))
+    return config.part.placement.X_WP()

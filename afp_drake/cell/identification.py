@@ -159,7 +159,10 @@ def fit_joint_friction(v: np.ndarray, r: np.ndarray, min_speeds: int = 3) -> Fri
         s = np.sign(vj)
         best = None
         for vs in STRIBECK_GRID:
-            A = np.column_stack([vj, s, s * np.exp(-((vj / vs) ** 2))])
+            stribeck = np.exp(-((vj / vs) ** 2))
+            if stribeck.max() < 0.05:  # the data cannot see a breakaway this narrow
+                continue
+            A = np.column_stack([vj, s, s * stribeck])
             x, *_ = np.linalg.lstsq(A, rj, rcond=None)
             err = float(np.sqrt(np.mean((rj - A @ x) ** 2)))
             if x[2] >= 0 and (best is None or err < best[0]):

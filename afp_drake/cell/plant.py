@@ -56,6 +56,7 @@ from afp_drake.cell.config import (
     PartConfig,
     RollerConfig,
     part_stl_path,
+    planning_pose,
     validate_cell_config,
 )
 from afp_drake.cell.disturbances import PayloadConfig
@@ -147,8 +148,10 @@ def add_afp_cell(
     if head is not None and config.payload.mass > 0:
         payload = _add_payload(plant, head, config.payload)
 
-    X_WP_nominal = config.part.placement.X_WP()
-    X_WP = config.part.pose_error.applied_to(X_WP_nominal)
+    # The part where it really is (its placement and pose error), and the pose the courses
+    # are planned on (the placement, or the pose registered by touch).
+    X_WP = config.part.pose_error.applied_to(config.part.placement.X_WP())
+    X_WP_nominal = planning_pose(config)
     part = None
     if part_mesh is not None:
         part = add_rigid_part(plant, part_mesh, X_WP, config.part)

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import trimesh
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import DiagramBuilder
 
@@ -45,6 +45,7 @@ from afp_drake.errors import AfpInputError
 from afp_drake.planning.ik import solve_tool_pose
 from afp_drake.planning.kinematics import joint_bounds
 from afp_drake.sim.commission_cell import CommissionCell
+from afp_drake.sim.commission_probe import register, registration_errors
 from afp_drake.sim.scenario import PreparedRun, plan_scenario, prepare_run
 
 #: The friction moves' acceleration and deceleration time (s) and the settling time
@@ -253,8 +254,11 @@ def commission(config, progress: bool = False) -> CommissionResult:
     run = prepare_run(config)
     cfg = run.config
     c = cfg.commission
-    if not (c.tool_load or c.joint_friction):
-        raise AfpInputError("commission: every step is off (commission.tool_load, joint_friction)")
+    if not (c.tool_load or c.joint_friction or c.part_registration):
+        raise AfpInputError(
+            "commission: every step is off (commission.tool_load, part_registration, "
+            "joint_friction)"
+        )
     planner = _Planner(run)
     rig = CommissionCell(cfg, run.part_mesh, planner.q_start, c)
     cell = rig.cell
@@ -284,6 +288,19 @@ def commission(config, progress: bool = False) -> CommissionResult:
         report["steps"].append("tool_load")
         if progress:
             print(f"commission: tool load identified ({rig.time:.1f} s simulated)", flush=True)
+    if c.part_registration:
+        fit, reg_report, courses = register(
+            rig, planner, run, identified, (nominal_mass, nominal_com), c, progress
+        )
+        rpy = np.degrees(RollPitchYaw(fit.X_WP.rotation()).vector())
+        identified = dataclasses.replace(
+            identified,
+            part_p_WP=fit.X_WP.translation().tolist(),
+            part_rpy_WP_deg=rpy.tolist(),
+        )
+        report["part_registration"] = reg_report
+        report["steps"].append("part_registration")
+        registration_truth = registration_errors(cfg, fit, courses)
     if c.joint_friction:
         t0 = rig.time
         model_cell = dataclasses.replace(cfg.cell, identified=identified)
@@ -308,6 +325,8 @@ def commission(config, progress: bool = False) -> CommissionResult:
     rig.move_to(planner.q_start, max(2.0, c.move_time))
     report["identified"] = dataclasses.asdict(identified)
     report["errors"] = truth_errors(cfg, cell, identified)
+    if c.part_registration:
+        report["errors"] |= registration_truth
     sim = rig.time
     wall = time.perf_counter() - wall0
     report["sim_time_s"], report["wall_time_s"] = sim, wall

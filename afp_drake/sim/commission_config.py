@@ -16,20 +16,28 @@ class CommissionConfig:
     #: Commission before the run and lay with what it found (simulate --commission).
     enabled: bool = False
     tool_load: bool = True  # identify the tool load and the F/T sensor's offsets
+    part_registration: bool = True  # find the part's pose by touch (after the tool load)
     joint_friction: bool = True  # identify the joints' friction
     #: m: commissioning moves this high above the run's initial tool pose (free air).
     air_height: float = 0.15
     #: rad: how far the wrist joints J4, J5, J6 turn between the load poses.
     load_wrist: list[float] = field(default_factory=lambda: [1.2, 0.8, 1.5])
     load_poses: int = 10  # static poses of the load fit (the first is visited again last)
-    move_time: float = 1.5  # s, each move between load poses
-    hold_time: float = 1.0  # s at each pose; the last `average_time` of it is averaged
+    move_time: float = 1.2  # s, each move between load poses
+    hold_time: float = 0.8  # s at each pose; the last `average_time` of it is averaged
     average_time: float = 0.5  # s
     #: rad/s: the constant speeds of the friction moves, each run both ways.
     friction_speeds: list[float] = field(
         default_factory=lambda: [0.04, 0.07, 0.1, 0.15, 0.25, 0.4, 0.55]
     )
     friction_travel: float = 0.3  # rad, at most, of each constant-speed move
+    probes_skin: int = 9  # touches on the courses' skin, the tool normal to it
+    probes_face: int = 2  # touches on each face along the direction the skin sees least
+    probe_speed: float = 0.005  # m/s, of the guarded moves
+    probe_standoff: float = 0.012  # m, where a guarded move starts, off the expected touch
+    probe_force: float = 2.5  # N: a guarded move stops when the F/T force exceeds this
+    #: N: the force rise between this and probe_force is extrapolated to the touch.
+    probe_force_low: float = 0.3
     #: m: the least distance from the roller to the part any commissioning pose keeps.
     clearance: float = 0.04
     #: N·m/rad: the drives' position loop for the commissioning moves (JointPid), per joint.
@@ -50,6 +58,27 @@ class CommissionConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and lo <= v <= hi):
                 raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [{lo:g}, {hi:g}] {unit}")
+        for name, lo, hi, unit in (
+            ("probe_speed", 0.0005, 0.05, "m/s"),
+            ("probe_standoff", 0.002, 0.05, "m"),
+            ("probe_force", 0.5, 50.0, "N"),
+        ):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and lo <= v <= hi):
+                raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [{lo:g}, {hi:g}] {unit}")
+        if not (0.0 < self.probe_force_low < 0.5 * self.probe_force):
+            raise AfpInputError(
+                f"{prefix}.probe_force_low = {self.probe_force_low!r} must be in (0, "
+                f"probe_force / 2 = {self.probe_force / 2:g}) N"
+            )
+        if not (isinstance(self.probes_skin, int) and 3 <= self.probes_skin <= 30):
+            raise AfpInputError(
+                f"{prefix}.probes_skin = {self.probes_skin!r} must be an integer in [3, 30]"
+            )
+        if not (isinstance(self.probes_face, int) and 0 <= self.probes_face <= 6):
+            raise AfpInputError(
+                f"{prefix}.probes_face = {self.probes_face!r} must be an integer in [0, 6]"
+            )
         if not (0.0 < self.average_time <= self.hold_time):
             raise AfpInputError(
                 f"{prefix}.average_time = {self.average_time!r} must be in (0, hold_time = "

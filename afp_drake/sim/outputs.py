@@ -214,6 +214,20 @@ def commission_lines(report: dict) -> list[str]:
             f"{e['tool_mass_kg'] * 1e3:+.2f} g, COM {e['tool_com_m'] * 1e3:.3f} mm, "
             f"offset {e['ft_force_offset_n']:.4f} N"
         )
+    if "part_registration" in report:
+        reg = report["part_registration"]
+        p = np.round(np.asarray(reg["p_WP"]) * 1e3, 3).tolist()
+        rpy = np.round(reg["rpy_WP_deg"], 4).tolist()
+        line = (
+            f"  part at p_WP {p} mm, rpy {rpy}° from {len(reg['touches'])} touches (fit RMS "
+            f"{reg['residual_rms_m'] * 1e6:.1f} µm)"
+        )
+        if "part_course_point_m" in e:
+            line += (
+                f"; error: {e['part_course_point_m'] * 1e3:.3f} mm at the worst course point, "
+                f"{e['part_rotation_deg']:.4f}°"
+            )
+        lines.append(line)
     if "joint_friction" in report:
         coulomb = np.round(ident["friction_coulomb"], 2).tolist()
         viscous = np.round(ident["friction_viscous"], 2).tolist()

@@ -32,7 +32,7 @@ from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
-from afp_drake.cell.config import CellConfig, PartConfig
+from afp_drake.cell.config import CellConfig, PartConfig, planning_pose
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
 from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.cell.workpiece import PartPlacement
@@ -160,7 +160,7 @@ def part_press_point(
     if placement is not None:  # as given (else searched, as simulate searches)
         config.cell.part.placement = placement
     config, choice = resolve_placement(config)
-    X_WP = config.cell.part.placement.X_WP()
+    X_WP = planning_pose(config.cell)
     R_WP = X_WP.rotation().matrix()
     mesh, courses = part_courses(config)
 

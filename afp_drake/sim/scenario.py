@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
-from afp_drake.cell.config import part_stl_path
+from afp_drake.cell.config import part_stl_path, planning_pose
 from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.cell.press_rig import roller_compression
 from afp_drake.cell.workpiece import BLADE_STL, SCENARIO_COURSES, PartPlacement
@@ -178,7 +178,7 @@ def scenario_paths(config: SimulationConfig) -> list[CoursePath]:
         )
     _, courses = part_courses(config)
     by_name = {c.name: c for c in courses}
-    X_WP = config.cell.part.placement.X_WP()
+    X_WP = planning_pose(config.cell)
     margin = config.scenario.course_end_margin
     return [
         _path_in(by_name[name], X_WP, name).trimmed(margin)
@@ -291,7 +291,7 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
             cell,
             paths,
             mesh,
-            config.cell.part.placement.X_WP(),
+            planning_pose(config.cell),
             margin=config.trajectory.joint_margin,
         )
         if problems and (not config.scenario.skip_unreachable or len(problems) == len(paths)):

@@ -74,12 +74,16 @@ def as_placed_course(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The desired contact points and normals on the part as placed in the plant.
 
-    The reference is planned on the part's nominal pose X_WP; with `cell.part.pose_error`
-    the plant holds it at X_WPa. What is laid is judged against the course on the real
-    part: each point moved by X_WPa · X_WP⁻¹ (a rigid motion of the part), each normal
-    rotated with it. Without a pose error the reference itself is returned."""
+    The reference is planned on the part's nominal (or registered) pose X_WP; with
+    `cell.part.pose_error` the plant holds it at X_WPa. What is laid is judged against
+    the course on the real part: each point moved by X_WPa · X_WP⁻¹ (a rigid motion of
+    the part), each normal rotated with it. Without a pose error (or a registered pose)
+    the reference itself is returned."""
     cell = handles.cell
-    if cell.X_WP_nominal is None or handles.config.cell.part.pose_error.is_zero():
+    part = handles.config.cell
+    if cell.X_WP_nominal is None or (
+        part.part.pose_error.is_zero() and not part.identified.has_part_pose()
+    ):
         return p_desired_W, normal_W
     X = cell.X_WP.multiply(cell.X_WP_nominal.inverse())
     R = X.rotation().matrix()

@@ -103,9 +103,10 @@ CASES: dict[str, tuple[str, dict]] = {
 }
 
 #: The cases run again with commissioning first (`afp-drake commission`: the tool load,
-#: the F/T offsets and the joints' friction identified from the cell's own sensors, the
-#: identified cell in the controller's models): the same disturbance, side by side.
-COMMISSIONED = ("payload", "ft_bias", "joint_friction")
+#: the F/T offsets, the part's pose by touch and the joints' friction identified from the
+#: cell's own sensors, the identified cell in the controller's models and the courses
+#: planned on the registered part): the same disturbance, side by side.
+COMMISSIONED = ("part_pose", "payload", "ft_bias", "joint_friction")
 for _name in COMMISSIONED:
     _what, _fields = CASES[_name]
     CASES[f"{_name}+commission"] = (

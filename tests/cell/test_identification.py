@@ -95,7 +95,7 @@ def test_friction_fit_recovers_each_joint():
     v1 = np.concatenate([speeds, -speeds])
     fc = np.array([7.1, 5.1, 6.8, 6.9, 2.1, 2.3])
     fs, fv = 1.2 * fc, np.array([15.7, 13.9, 17.9, 13.6, 4.5, 4.7])
-    vs = np.array([0.05, 0.03, 0.08, 0.05, 0.02, 0.1])
+    vs = np.array([0.05, 0.03, 0.08, 0.05, 0.035, 0.1])  # each seen by 0.04 rad/s
     v = np.column_stack([v1 * (1 + 0.01 * j) for j in range(6)])
     r = np.column_stack([_friction(v[:, j], fc[j], fs[j], fv[j], vs[j]) for j in range(6)])
     fit = fit_joint_friction(v, r)
