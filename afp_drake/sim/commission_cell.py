@@ -174,10 +174,18 @@ class CommissionCell:
     def hold(self, duration: float) -> None:
         self.simulator.AdvanceTo(self.time + duration)
 
-    def guarded_move(self, q_to: np.ndarray, duration: float, threshold: float) -> bool:
+    def guarded_move(
+        self, q_to: np.ndarray, duration: float, threshold: float, force_of=None
+    ) -> bool:
         """A straight joint move towards q_to at constant speed that stops where the F/T
-        force magnitude first exceeds `threshold` (N): q_d freezes there. Returns whether
-        it touched."""
+        force first exceeds `threshold` (N): q_d freezes there. `force_of(t, q, wrench_S)`
+        is the force the program reads (default: |F| of the reading as it is). Returns
+        whether it touched."""
+        if force_of is None:
+
+            def force_of(t, q, w):
+                return float(np.linalg.norm(w[:3]))
+
         q_to = np.asarray(q_to, dtype=float)
         t0 = self.time
         self._command(
@@ -186,9 +194,12 @@ class CommissionCell:
             )
         )
 
+        plant = self.cell.plant
+
         def monitor(root_context):
             w = self._ft.GetOutputPort("wrench_S").Eval(self._ft.GetMyContextFromRoot(root_context))
-            if float(np.linalg.norm(w[:3])) > threshold:
+            q = plant.GetPositions(plant.GetMyContextFromRoot(root_context))
+            if force_of(root_context.get_time(), q, w) > threshold:
                 return EventStatus.ReachedTermination(self._ft, "touched")
             return EventStatus.DidNothing()
 

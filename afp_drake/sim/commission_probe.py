@@ -187,12 +187,14 @@ class _Reading:
         self.dm, self.dh = dm, h
 
     def force(self, t: np.ndarray, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-        out = np.empty(len(t))
-        for i in range(len(t)):
-            g = self.rig.sensor_gravity_S(q[i])
-            w = wrench[i] - self.identified.tare_at(t[i])
-            out[i] = np.linalg.norm(w[:3] - self.dm * g)
-        return out
+        return np.array([self.one(t[i], q[i], wrench[i]) for i in range(len(t))])
+
+    def one(self, t: float, q: np.ndarray, wrench: np.ndarray) -> float:
+        """|F| of one reading, corrected."""
+        w = wrench[:3] - self.identified.tare_at(t)[:3]
+        if self.dm:
+            w = w - self.dm * self.rig.sensor_gravity_S(q)
+        return float(np.linalg.norm(w))
 
 
 def _fk(rig, q):
@@ -246,7 +248,9 @@ def register(rig, planner, run, identified, nominal_tool, c, progress=False):
             _move(rig, _ik(planner, _raised(_fk(rig, last_start), z_safe), last_start, "a lift"))
         _move(rig, q_above)
         _move(rig, q_begin)
-        touched = rig.guarded_move(q_end, 2 * c.probe_standoff / c.probe_speed, c.probe_force)
+        touched = rig.guarded_move(
+            q_end, 2 * c.probe_standoff / c.probe_speed, c.probe_force, reading.one
+        )
         if not touched:
             raise AfpInputError(
                 f"part registration: probe {probe.name} missed the part (no contact within "
@@ -257,7 +261,14 @@ def register(rig, planner, run, identified, nominal_tool, c, progress=False):
         t0 = rig.time
         rig.hold(PROBE_AVERAGE_S)
         s = rig.samples().between(t0, rig.time)
-        forces.append(float(reading.force(s.t, s.q, s.wrench_S).mean()))
+        held = float(reading.force(s.t, s.q, s.wrench_S).mean())
+        if held < 0.5 * c.probe_force:
+            raise AfpInputError(
+                f"part registration: probe {probe.name} stopped at {c.probe_force:g} N but "
+                f"held {held:.3g} N at rest: the reading moved without a contact (an F/T "
+                "offset or tool load not identified: commission.tool_load)"
+            )
+        forces.append(held)
         touches.append(_fk(rig, s.q.mean(axis=0)))
         curvatures.append(probe.curvature)
         contacts.append(probe.p_C_contact)

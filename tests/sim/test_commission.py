@@ -1,6 +1,6 @@
-"""Commissioning in closed loop: a cell whose true tool load, F/T offsets and joint
-friction differ from every default is identified from its own sensors within the issue's
-bars, and a run that lays with what was found holds its nominal force."""
+"""Commissioning in closed loop: a cell whose true tool load, F/T offsets, part pose and
+joint friction differ from every default is identified from its own sensors within the
+issue's bars, and a run that lays with what was found holds its nominal path and force."""
 
 import dataclasses
 
@@ -25,6 +25,8 @@ TRUTH = {
     "cell.joint_friction.coulomb": [4.0, 6.0, 3.0, 5.0, 1.5, 1.0],
     "cell.joint_friction.static": [4.8, 7.2, 3.6, 6.0, 1.8, 1.2],
     "cell.joint_damping": [20.0, 10.0, 15.0, 12.0, 5.5, 3.5],
+    "cell.part.pose_error.dp_W": [-0.003, 0.0025, 0.0015],
+    "cell.part.pose_error.drpy_deg": [0.4, -0.3, 0.6],
 }
 
 
@@ -61,22 +63,40 @@ def test_joint_friction_within_ten_percent(commissioned):
     assert (np.asarray(ident.friction_static) >= np.asarray(ident.friction_coulomb)).all()
 
 
+def test_part_registered_within_the_bars(commissioned):
+    e = commissioned.report["errors"]
+    assert e["part_course_point_m"] <= 1e-4  # 0.1 mm at every course point
+    assert e["part_rotation_deg"] <= 0.02
+    reg = commissioned.report["part_registration"]
+    assert any(name.startswith("face") for name in reg["touches"])  # the span is seen
+    assert reg["residual_rms_m"] < 2e-5
+    # the registered pose is the one the courses are planned on
+    from afp_drake.cell.config import planning_pose
+
+    applied = commissioned.applied(_config(TRUTH))
+    X = planning_pose(applied.cell)
+    np.testing.assert_allclose(X.translation(), reg["p_WP"], atol=1e-12)
+
+
 def test_commissioning_fits_in_its_simulated_budget(commissioned):
     assert commissioned.sim_time_s <= 120.0
-    assert commissioned.report["steps"] == ["tool_load", "joint_friction"]
+    assert commissioned.report["steps"] == ["tool_load", "part_registration", "joint_friction"]
 
 
-def test_a_run_laid_with_the_identified_cell_holds_its_nominal_force():
-    """Payload and F/T bias at once: uncommissioned the force is off by the payload's
-    weight and the bias; commissioned it is within 1.5× the nominal run's."""
+def test_a_run_laid_with_the_identified_cell_holds_its_nominal_path_and_force():
+    """The part off its pose, a payload and an F/T bias at once: uncommissioned the tow
+    lands beside the course and the force is off by the payload's weight and the bias;
+    commissioned both are within 1.5× the nominal run's."""
     short = {"scenario.duration": 8.0}
     disturbed = {
         "cell.payload.mass": 0.1,
         "cell.payload.p_HPcm": [0.02, 0.0, 0.06],
         "ft_sensor.bias_force": [0.0, 0.0, 0.2],
         "ft_sensor.bias_drift": [0.0, 0.0, 0.005],
+        "cell.part.pose_error.dp_W": [0.002, -0.002, 0.001],
+        "cell.part.pose_error.drpy_deg": [0.2, -0.2, 0.3],
     }
-    fast = {"commission.friction_speeds": [0.1, 0.25, 0.5], "commission.load_poses": 7}
+    fast = {"commission.joint_friction": False, "commission.load_poses": 7}
     runs = {
         name: run_simulation(_config(short | values), figures=False, progress=False).summary
         for name, values in (
@@ -87,6 +107,7 @@ def test_a_run_laid_with_the_identified_cell_holds_its_nominal_force():
     }
     nominal = runs["nominal"]["force_rmse_pct"]
     assert runs["disturbed"]["force_rmse_pct"] > 2.0 * nominal
+    assert runs["disturbed"]["rmse_xyz_m"] > 5.0 * runs["nominal"]["rmse_xyz_m"]
     assert runs["commissioned"]["force_rmse_pct"] <= 1.5 * nominal
     assert runs["commissioned"]["rmse_xyz_m"] <= 1.5 * runs["nominal"]["rmse_xyz_m"]
     assert runs["commissioned"]["contact_losses"] == 0
@@ -106,6 +127,49 @@ def test_a_run_laid_with_the_identified_cell_holds_its_nominal_force():
 def test_bad_settings_name_the_field(values, message):
     with pytest.raises(AfpInputError, match=message):
         commission(_config(values))
+
+
+def test_a_probe_that_misses_the_part_says_so():
+    """The part 25 mm lower than placed: the first touch finds nothing where expected."""
+    with pytest.raises(AfpInputError, match="missed the part.*probe_standoff"):
+        commission(
+            _config(
+                {
+                    "cell.part.pose_error.dp_W": [0.0, 0.0, -0.025],
+                    "commission.tool_load": False,
+                    "commission.joint_friction": False,
+                }
+            )
+        )
+
+
+def test_a_probe_plan_blind_to_the_span_is_refused_naming_it():
+    """Touches on the blade's skin alone cannot see a slide along its span (world x)."""
+    with pytest.raises(AfpInputError, match="cannot see the part's x.*probes_face"):
+        commission(
+            _config(
+                {
+                    "commission.probes_face": 0,
+                    "commission.tool_load": False,
+                    "commission.joint_friction": False,
+                }
+            )
+        )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [11, 12, 13])
+def test_registration_recovers_random_poses(seed):
+    """Poses drawn within ±5 mm / ±1° (seeded), the study's F/T noise on."""
+    rng = np.random.default_rng(seed)
+    values = {
+        "cell.part.pose_error.dp_W": rng.uniform(-0.005, 0.005, 3).tolist(),
+        "cell.part.pose_error.drpy_deg": rng.uniform(-1.0, 1.0, 3).tolist(),
+        "commission.joint_friction": False,
+    } | {k: v for k, v in TRUTH.items() if k.startswith("ft_sensor.noise") or "lowpass" in k}
+    e = commission(_config(values)).report["errors"]
+    assert e["part_course_point_m"] <= 1e-4
+    assert e["part_rotation_deg"] <= 0.02
 
 
 def test_poses_too_close_to_the_part_are_refused():

@@ -1,0 +1,189 @@
+"""Registration by touch without the dynamics: touches made exactly on a part at a known
+pose are fitted back to it; a plan blind to a DoF is refused naming it; the roller's
+compression model agrees with the press rig."""
+
+import numpy as np
+import pytest
+import trimesh
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from afp_drake.cell.config import RollerConfig
+from afp_drake.cell.press_rig import roller_compression
+from afp_drake.cell.roller_model import RollerCompression
+from afp_drake.errors import AfpInputError
+from afp_drake.paths.toolpath_io import Course
+from afp_drake.planning.registration import (
+    RollerProbe,
+    TouchModel,
+    course_point_error,
+    face_probes,
+    fit_part_pose,
+    pose_jacobian,
+    pose_perturbed,
+    rotation_error_deg,
+    side_directions,
+    skin_probes,
+    unseen_dof_message,
+)
+
+ROLLER = RollerProbe.cylinder(0.025, 0.030)
+X_WP0 = RigidTransform(RollPitchYaw(0.0, 0.0, np.pi / 2), [0.35, 0.0, 0.18])
+DOWN_P = X_WP0.rotation().inverse() @ np.array([0.0, 0.0, -1.0])
+
+
+def _dome(radius=0.4, size=(0.24, 0.3), thickness=0.04, n=25):
+    """A closed solid whose top is a sphere cap (doubly curved: the skin sees x and y
+    only weakly, z and the tilts well) with flat side faces."""
+    xs = np.linspace(-size[0] / 2, size[0] / 2, n)
+    ys = np.linspace(-size[1] / 2, size[1] / 2, n)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    Z = np.sqrt(radius**2 - X**2 - 0.3 * Y**2) - radius
+    top = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+    box = trimesh.creation.box([size[0], size[1], thickness])
+    box.apply_translation([0, 0, -thickness / 2 - 0.02])
+    hull = trimesh.convex.convex_hull(np.vstack([top, box.vertices]))
+    return hull
+
+
+def _courses(part, n=5):
+    """Straight courses along x over the top at a few y, with the surface's normals."""
+    out = []
+    for k, y in enumerate(np.linspace(-0.1, 0.1, n)):
+        x = np.linspace(-0.1, 0.1, 41)
+        origins = np.column_stack([x, np.full_like(x, y), np.full_like(x, 0.1)])
+        locations, rays, tris = part.ray.intersects_location(
+            origins, np.tile([0.0, 0.0, -1.0], (len(x), 1)), multiple_hits=False
+        )
+        order = np.argsort(rays)
+        p = locations[order]
+        normals = part.face_normals[tris[order]]
+        out.append(Course.from_points(f"T{k + 1:02d}", p, normals))
+    return out
+
+
+def _exact_touch(model, probe, X_true):
+    """The roller pose along the probe's line where its contact line's middle just
+    touches the part at X_true (bisection on the line gap)."""
+    X_PC = probe.X_PC_at_touch()
+    X_nominal = X_WP0 @ X_PC
+    u_W = X_WP0.rotation() @ probe.u_P
+    line = model.contact_line(probe.p_C_contact)
+    lo, hi = -0.015, 0.015
+
+    def at(s):
+        return RigidTransform(X_nominal.rotation(), X_nominal.translation() + s * u_W)
+
+    assert model.line_gap(X_true, at(lo), line) > 0 > model.line_gap(X_true, at(hi), line)
+    for _ in range(32):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if model.line_gap(X_true, at(mid), line) > 0 else (lo, mid)
+    return at(0.5 * (lo + hi))
+
+
+@pytest.fixture(scope="module")
+def dome_plan():
+    part = _dome()
+    courses = _courses(part)
+    model = TouchModel(part, ROLLER)
+    probes = skin_probes(courses, ROLLER, 6)
+    for d in side_directions(part, DOWN_P)[:2]:
+        probes += face_probes(part, d, DOWN_P, ROLLER, 1)
+    return part, courses, model, probes
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_exact_touches_give_back_the_pose(dome_plan, seed):
+    """Random poses within ±5 mm / ±1° (seeded): within 1 µm at every course point."""
+    part, courses, model, probes = dome_plan
+    rng = np.random.default_rng(seed)
+    x_true = np.concatenate([rng.uniform(-0.005, 0.005, 3), np.radians(rng.uniform(-1, 1, 3))])
+    X_true = pose_perturbed(X_WP0, x_true)
+    touches = [_exact_touch(model, p, X_true) for p in probes]
+    fit = fit_part_pose(
+        model,
+        touches,
+        [p.p_C_contact for p in probes],
+        lambda i, tilt: 0.0,
+        X_WP0,
+        [p.name for p in probes],
+    )
+    assert course_point_error(courses, fit.X_WP, X_true) < 1e-6
+    assert rotation_error_deg(fit.X_WP, X_true) < 1e-4
+    assert fit.residual_rms < 1e-7
+
+
+def test_a_plan_blind_to_a_translation_is_named(dome_plan):
+    """On a cylinder-like skin (a straight extrusion) the touches on the skin alone cannot
+    see a slide along its axis: the message names it."""
+    part = trimesh.creation.box([0.24, 0.3, 0.04])  # flat top: x and y unseen, and yaw
+    courses = _courses(part)
+    model = TouchModel(part, ROLLER)
+    probes = skin_probes(courses, ROLLER, 6)
+    J = pose_jacobian(
+        model,
+        [X_WP0 @ p.X_PC_at_touch() for p in probes],
+        X_WP0,
+        np.zeros(6),
+        [model.contact_line(p.p_C_contact) for p in probes],
+    )
+    message = unseen_dof_message(J, [p.name for p in probes])
+    assert message is not None
+    assert "cannot see the part's" in message and "probes_face" in message
+    assert any(f"see the part's {dof}" in message for dof in ("x", "y", "yaw"))
+    # with the side faces touched it sees all six
+    for d in side_directions(part, DOWN_P):
+        probes += face_probes(part, d, DOWN_P, ROLLER, 2)
+    J = pose_jacobian(
+        model,
+        [X_WP0 @ p.X_PC_at_touch() for p in probes],
+        X_WP0,
+        np.zeros(6),
+        [model.contact_line(p.p_C_contact) for p in probes],
+    )
+    assert unseen_dof_message(J, [p.name for p in probes]) is None
+
+
+def test_line_gap_moves_with_the_part_along_its_normal(dome_plan):
+    part, courses, model, probes = dome_plan
+    face = next(p for p in probes if p.kind == "face")
+    X = X_WP0 @ face.X_PC_at_touch()
+    line = model.contact_line(face.p_C_contact)
+    n_W = X_WP0.rotation() @ face.n_P
+    g0 = model.line_gap(X_WP0, X, line)
+    moved = RigidTransform(X_WP0.rotation(), X_WP0.translation() + 0.001 * n_W)
+    assert abs(g0) < 1e-9
+    assert model.line_gap(moved, X, line) == pytest.approx(g0 - 0.001, abs=1e-9)
+
+
+def test_face_probes_lie_on_the_face_with_the_roller_edge_inside_it(dome_plan):
+    part, courses, model, probes = dome_plan
+    faces = [p for p in probes if p.kind == "face"]
+    assert len(faces) == 4  # one on each of ±d, for the two side directions
+    for p in faces:
+        _, distance, _ = trimesh.proximity.closest_point(part, p.p_P[None, :])
+        assert distance[0] < 1e-9
+        assert np.dot(p.u_P, p.n_P) == pytest.approx(-1.0)
+
+
+def test_skin_probes_need_three_places():
+    with pytest.raises(AfpInputError, match="probes_skin = 2: at least 3"):
+        skin_probes([], ROLLER, 2)
+
+
+def test_the_roller_compression_model_matches_the_press_rig():
+    """The static hydroelastic query against the roller pressed on a plate at rest (the
+    rig's plant after 1 s: 1–3 µm apart, the rig still settling at the low force)."""
+    roller = RollerConfig()
+    model = RollerCompression(roller)
+    for force in (1.5, 3.0):
+        assert model.depth(force) == pytest.approx(roller_compression(roller, force), abs=4e-6)
+    # the front edge is the lowest edge turned by 90° (the 16-gon is symmetric)
+    from afp_drake.cell.roller_model import DEPTHS, _forces
+
+    front = np.interp(2.5, _forces(roller, 0.0, "front"), DEPTHS)
+    assert front == pytest.approx(model.depth(2.5), abs=1e-6)
+    # a tilted edge sinks less in the middle at the same force; a curved part more
+    assert model.depth(2.5, tilt=np.radians(1.0)) < model.depth(2.5) - 2e-5
+    assert model.depth(2.5, curvature=8.0) > model.depth(2.5)
+    with pytest.raises(AfpInputError, match="tilted|off the surface"):
+        model.depth(2.5, tilt=np.radians(5.0))
