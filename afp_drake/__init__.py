@@ -41,6 +41,7 @@ _PUBLIC = {
     "plan_courses": "afp_drake.paths.toolpaths",
     "sweep": "afp_drake.studies.sweep",
     "robustness": "afp_drake.studies.robustness",
+    "commission": "afp_drake.sim.commission",
     "resolve_config": "afp_drake.sim.resolve",
     "AfpInputError": "afp_drake.errors",
 }
