@@ -188,6 +188,10 @@ class ControllerConfig:
     #: Feed-forward gravity compensation g(q) of arm + head (docs/design.md §3.11: the PID
     #: alone would sag 0.44 rad on J2 under the paper's gains).
     gravity_compensation: bool = True
+    #: Feed-forward of the identified joint friction on q̇_d (FrictionFeedforward; needs
+    #: cell.identified.friction_*: afp-drake commission or simulate --commission).
+    friction_feedforward: bool = False
+    friction_smoothing_velocity: float = 0.02  # rad/s, v_ε of the feed-forward's tanh
     contact_f_on: float = 0.5  # N, contact detected above
     contact_f_off: float = 0.2  # N, contact lost below
     #: samples the force must call for a switch (the F/T reading carries the tool's
@@ -220,6 +224,11 @@ class ControllerConfig:
 
     def validate(self) -> None:
         """Checks every field; raises one AfpInputError naming the first bad one."""
+        v = self.friction_smoothing_velocity
+        if not (np.isfinite(v) and 1e-4 <= v <= 1.0):
+            raise AfpInputError(
+                f"controller.friction_smoothing_velocity = {v!r} must be in [1e-4, 1] rad/s"
+            )
         if self.type not in CONTROLLERS:
             raise AfpInputError(
                 f"controller.type = {self.type!r}; use one of {', '.join(CONTROLLERS)}"

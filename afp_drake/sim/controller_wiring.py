@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
+    Adder,
     AffineSystem,
     MatrixGain,
     TrajectorySource,
@@ -25,6 +26,7 @@ from afp_drake.controllers import (
     SelectionMixer,
 )
 from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
+from afp_drake.controllers.friction_feedforward import from_identified
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.sim.config import SimulationConfig
 
@@ -89,7 +91,7 @@ def add_controller(
         builder.Connect(in_contact, nn_f.GetInputPort("learning_enabled"))
         tau_q, u_f = nn_q.GetOutputPort("u"), nn_f.GetOutputPort("u")
         systems.update(nn_position=nn_q, nn_force=nn_f)
-    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts)
+    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs.v_d)
     return systems
 
 
@@ -133,8 +135,11 @@ def _fan_out(builder: DiagramBuilder, name: str, port: OutputPort, n: int) -> Ou
     return fan.get_output_port()
 
 
-def _add_mixer(builder, cell: CellHandles, tau_q, u_f, J_C, in_contact, c: ControllerConfig, ts):
-    """τ = (I − S)τ_q + S τ_f (+ g(q)), saturated, to the plant's actuation."""
+def _add_mixer(
+    builder, cell: CellHandles, tau_q, u_f, J_C, in_contact, c: ControllerConfig, ts, v_d
+):
+    """τ = (I − S)τ_q + S τ_f (+ g(q), + the friction feed-forward on v_d), saturated, to
+    the plant's actuation."""
     plant = cell.plant
     task_mode = c.selection_mode == "task"
     mixer = builder.AddNamedSystem(
@@ -153,6 +158,15 @@ def _add_mixer(builder, cell: CellHandles, tau_q, u_f, J_C, in_contact, c: Contr
         builder.Connect(J_C, mixer.GetInputPort("J_C"))
     builder.Connect(in_contact, mixer.GetInputPort("selection_enabled"))
     systems = {}
+    feedforward = []
+    if c.friction_feedforward:
+        ff = builder.AddNamedSystem(
+            "friction_feedforward",
+            from_identified(cell.config.identified, c.friction_smoothing_velocity, cell.arm_joints),
+        )
+        builder.Connect(v_d, ff.GetInputPort("v_d"))
+        feedforward.append(ff.GetOutputPort("tau_ff"))
+        systems["friction_feedforward"] = ff
     if c.gravity_compensation:
         # The controller's model of arm + head: the plant itself, unless the plant carries
         # a payload the model does not know (cell.payload).
@@ -162,10 +176,17 @@ def _add_mixer(builder, cell: CellHandles, tau_q, u_f, J_C, in_contact, c: Contr
             InverseDynamics(model, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
         )
         builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
-        builder.Connect(
-            gravity.get_output_port_generalized_force(), mixer.GetInputPort("tau_feedforward")
-        )
+        feedforward.append(gravity.get_output_port_generalized_force())
         systems["gravity_compensation"] = gravity
+    if len(feedforward) == 1:
+        builder.Connect(feedforward[0], mixer.GetInputPort("tau_feedforward"))
+    elif feedforward:
+        total = builder.AddNamedSystem(
+            "tau_feedforward", Adder(len(feedforward), plant.num_velocities())
+        )
+        for k, port in enumerate(feedforward):
+            builder.Connect(port, total.get_input_port(k))
+        builder.Connect(total.get_output_port(), mixer.GetInputPort("tau_feedforward"))
     builder.Connect(mixer.GetOutputPort("tau"), plant.get_actuation_input_port())
     systems["selection_mixer"] = mixer
     return systems
