@@ -20,6 +20,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,8 +44,10 @@ def _skew(a: np.ndarray) -> np.ndarray:
 def tool_load_regressor(g_S: np.ndarray, t: np.ndarray) -> np.ndarray:
     """The (6K × 13) regressor of the tool-load fit for gravity g_S (K × 3, m/s², in S)
     and the times t (K, s) of the K readings."""
-    g_S = np.atleast_2d(np.asarray(g_S, dtype=float))
-    t = np.asarray(t, dtype=float).reshape(-1)
+    g_S = np.atleast_2d(g_S)
+    t = np.ravel(t)
+    if len(t) != len(g_S):
+        raise AfpInputError(f"tool-load regressor: {len(g_S)} gravity vectors, {len(t)} times")
     rows = []
     for g, tk in zip(g_S, t, strict=True):
         A = np.zeros((6, 13))
@@ -52,7 +55,7 @@ def tool_load_regressor(g_S: np.ndarray, t: np.ndarray) -> np.ndarray:
         A[:3, 4:7] = np.eye(3)
         A[:3, 7:10] = np.eye(3) * tk
         A[3:, 1:4] = -_skew(g)  # Δh × g = −g × Δh
-        A[3:, 10:13] = np.eye(3)
+        A[3:, 10:] = np.eye(3)
         rows.append(A)
     return np.vstack(rows)
 
@@ -61,7 +64,7 @@ def condition_number(A: np.ndarray) -> float:
     """The condition number of A with each column scaled to unit norm (units apart)."""
     norms = np.linalg.norm(A, axis=0)
     if (norms == 0).any():
-        return float("inf")
+        return math.inf
     return float(np.linalg.cond(A / norms))
 
 
@@ -89,7 +92,7 @@ def fit_tool_load(
     readings `wrench_S` (K × 6, [F; M] in S, nominal weight removed) at gravity `g_S`
     (K × 3) and times `t` (K). Raises AfpInputError if the poses cannot tell the unknowns
     apart (fewer than 4 poses, or a condition number above `max_condition`)."""
-    wrench_S = np.atleast_2d(np.asarray(wrench_S, dtype=float))
+    wrench_S = np.atleast_2d(wrench_S)
     K = len(wrench_S)
     if K < 4:
         raise AfpInputError(
@@ -97,27 +100,27 @@ def fit_tool_load(
             "(13 unknowns, 6 readings a pose; commission.load_poses)"
         )
     A = tool_load_regressor(g_S, t)
-    y = wrench_S.reshape(-1)
+    y = np.ravel(wrench_S)
     cond = condition_number(A)
     if not np.isfinite(cond) or cond > max_condition:
         raise AfpInputError(
             f"tool-load identification: the poses' regressor has condition number {cond:.3g} "
             f"(> {max_condition:g}): the tool orientations do not tell load and offsets "
-            "apart; turn the wrist further between poses (commission.load_wrist_deg)"
+            "apart; turn the wrist further between poses (commission.load_wrist)"
         )
-    theta, *_ = np.linalg.lstsq(A, y, rcond=None)
+    theta = np.linalg.lstsq(A, y, None)[0]
     res = (y - A @ theta).reshape(K, 6)
     dof = max(1, A.shape[0] - A.shape[1])
     s2 = float(res.ravel() @ res.ravel()) / dof
     sigma = np.sqrt(np.diag(s2 * np.linalg.inv(A.T @ A)))
     mass = float(nominal_mass + theta[0])
-    h = nominal_mass * np.asarray(nominal_com, dtype=float) + theta[1:4]
+    h = nominal_mass * np.asarray(nominal_com) + theta[1:4]
     return ToolLoadFit(
         mass=mass,
         p_SToolcm=h / mass,
         force_offset=theta[4:7],
         force_drift=theta[7:10],
-        torque_offset=theta[10:13],
+        torque_offset=theta[10:],
         condition=cond,
         residual_rms=np.array(
             [np.sqrt(np.mean(res[:, :3] ** 2)), np.sqrt(np.mean(res[:, 3:] ** 2))]
@@ -143,14 +146,14 @@ def fit_joint_friction(v: np.ndarray, r: np.ndarray, min_speeds: int = 3) -> Fri
     """The friction model per joint (module doc) from mean velocities `v` and residual
     torques `r` (N × n, one row per constant-speed segment). Each joint needs at least
     `min_speeds` distinct speeds in each direction."""
-    v = np.atleast_2d(np.asarray(v, dtype=float))
-    r = np.atleast_2d(np.asarray(r, dtype=float))
+    v = np.atleast_2d(v)
+    r = np.atleast_2d(r)
     n = v.shape[1]
     out = {k: np.zeros(n) for k in ("coulomb", "static", "viscous", "stribeck_velocity", "rms")}
     for j in range(n):
         vj, rj = v[:, j], r[:, j]
-        for sign, name in ((1, "positive"), (-1, "negative")):
-            if np.count_nonzero(sign * vj > 1e-3) < min_speeds:
+        for name, count in (("positive", np.sum(vj > 0)), ("negative", np.sum(vj < 0))):
+            if count < min_speeds:
                 raise AfpInputError(
                     f"friction identification: joint {j + 1} ran at fewer than {min_speeds} "
                     f"{name} speeds; it needs {min_speeds} or more each way "
@@ -163,13 +166,13 @@ def fit_joint_friction(v: np.ndarray, r: np.ndarray, min_speeds: int = 3) -> Fri
             if stribeck.max() < 0.05:  # the data cannot see a breakaway this narrow
                 continue
             A = np.column_stack([vj, s, s * stribeck])
-            x, *_ = np.linalg.lstsq(A, rj, rcond=None)
+            x = np.linalg.lstsq(A, rj, None)[0]
             err = float(np.sqrt(np.mean((rj - A @ x) ** 2)))
             if x[2] >= 0 and (best is None or err < best[0]):
                 best = (err, vs, x)
         if best is None:  # no breakaway above the sliding friction: a Coulomb + viscous fit
             A = np.column_stack([vj, s])
-            x2, *_ = np.linalg.lstsq(A, rj, rcond=None)
+            x2 = np.linalg.lstsq(A, rj, None)[0]
             best = (float(np.sqrt(np.mean((rj - A @ x2) ** 2))), STRIBECK_GRID[0], [*x2, 0.0])
         err, vs, x = best
         out["viscous"][j], out["coulomb"][j] = x[0], x[1]

@@ -25,13 +25,13 @@ from afp_drake.errors import AfpInputError
 Q_TILTED = np.array([0.3, 0.6, -1.1, 0.4, 0.9, -0.5])
 
 
-def _held(F_W: np.ndarray):
+def _held(F_W: np.ndarray, tare=None):
     """(sensor, its context, X_WS, p_WC) after 50 ms at rest under F_W applied at C."""
     builder = DiagramBuilder()
     cell = add_afp_cell(builder, CellConfig())
     plant = cell.plant
     sensor = builder.AddSystem(
-        ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm)
+        ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm, tare=tare)
     )
     connect_ft_sensor(builder, plant, sensor)
     builder.ExportInput(plant.get_actuation_input_port(), "tau")
@@ -103,6 +103,66 @@ def test_force_magnitude_is_of_the_force_alone_and_normal_force_is_along_normal_
     n_W = np.array([0.0, 0.6, 0.8])
     sensor.GetInputPort("normal_W").FixValue(sc, n_W)
     assert normal.Eval(sc)[0] == pytest.approx(n_W @ F_W, abs=2e-3)
+
+
+def test_the_identified_offsets_are_taken_off_the_reading():
+    """Commissioning's F/T offsets (cell.identified): the reading less b_F + d_F t and b_M,
+    in every output."""
+    from afp_drake.cell.config import IdentifiedCell
+
+    F_W = np.array([3.0, -2.0, 5.0])
+    tare = IdentifiedCell(
+        ft_force_offset=[0.1, -0.2, 0.3],
+        ft_force_drift=[0.01, 0.0, -0.02],
+        ft_torque_offset=[0.01, 0.02, -0.03],
+    )
+    plain, pc, X_WS, _ = _held(F_W)
+    tared, tc, _, _ = _held(F_W, tare=tare)
+    expected = plain.GetOutputPort("wrench_S").Eval(pc) - tare.tare_at(0.05)
+    assert_allclose(tared.GetOutputPort("wrench_S").Eval(tc), expected, atol=1e-9)
+    R = X_WS.rotation().matrix()
+    assert_allclose(tared.GetOutputPort("wrench_W").Eval(tc)[:3], R @ expected[:3], atol=1e-9)
+    assert tared.GetOutputPort("force_magnitude").Eval(tc)[0] == pytest.approx(
+        np.linalg.norm(expected[:3]), abs=1e-9
+    )
+    assert tared.GetOutputPort("normal_force").Eval(tc)[0] == pytest.approx(
+        -R[:, 2] @ (R @ expected[:3]), abs=1e-9
+    )
+
+
+def test_an_identified_tool_is_the_sensor_and_gravity_models_tool():
+    """A payload the nominal model lacks, identified exactly: the F/T tool model and the
+    controller's model carry it (g(q) equal to the plant's)."""
+    from afp_drake.cell.config import IdentifiedCell
+    from afp_drake.cell.disturbances import PayloadConfig
+
+    nominal = add_afp_cell(DiagramBuilder(), CellConfig())
+    m0, c0 = nominal.tool_mass, nominal.p_SToolcm
+    p = np.array([0.02, 0.0, 0.06])
+    m = m0 + 0.1
+    c = (m0 * c0 + 0.1 * p) / m
+    config = CellConfig(
+        payload=PayloadConfig(mass=0.1, p_HPcm=p.tolist()),
+        identified=IdentifiedCell(tool_mass=m, p_SToolcm=c.tolist()),
+    )
+    cell = add_afp_cell(DiagramBuilder(), config)
+    assert cell.tool_mass == pytest.approx(m, abs=1e-12)
+    assert_allclose(cell.p_SToolcm, c, atol=1e-12)
+    plant, model = cell.plant, cell.model_plant
+    pc, mc = plant.CreateDefaultContext(), model.CreateDefaultContext()
+    plant.SetPositions(pc, Q_TILTED)
+    model.SetPositions(mc, Q_TILTED)
+    assert_allclose(
+        model.CalcGravityGeneralizedForces(mc), plant.CalcGravityGeneralizedForces(pc), atol=1e-9
+    )
+    # without the identified tool, the model lacks the payload's weight
+    bare = add_afp_cell(DiagramBuilder(), CellConfig(payload=config.payload)).model_plant
+    bc = bare.CreateDefaultContext()
+    bare.SetPositions(bc, Q_TILTED)
+    assert (
+        np.abs(bare.CalcGravityGeneralizedForces(bc) - plant.CalcGravityGeneralizedForces(pc)).max()
+        > 0.05
+    )
 
 
 def test_cross_product_helper_is_the_cross_product():

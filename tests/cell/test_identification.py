@@ -112,3 +112,111 @@ def test_friction_fit_needs_speeds_both_ways():
     v = np.array([[0.1] * 6, [0.2] * 6, [0.3] * 6, [-0.1] * 6, [-0.2] * 6])
     with pytest.raises(AfpInputError, match="joint 1 ran at fewer than 3 negative speeds"):
         fit_joint_friction(v, np.zeros_like(v))
+
+
+def test_condition_number_scales_each_column_to_unit_norm():
+    A = np.array([[1.0, 0.0], [0.0, 1000.0]])
+    assert condition_number(A) == pytest.approx(1.0)  # unscaled: 1000
+    B = np.array([[1.0, 1.0], [0.0, 1e-3]])
+    assert condition_number(B) == pytest.approx(np.linalg.cond(B / np.linalg.norm(B, axis=0)))
+
+
+def test_regressor_needs_a_time_per_reading():
+    with pytest.raises(AfpInputError, match="3 gravity vectors, 2 times"):
+        tool_load_regressor(_gravity_directions(3), [0.0, 1.0])
+
+
+def test_tool_load_fit_reports_its_residuals_and_sigma():
+    rng = np.random.default_rng(5)
+    g_S, t = _gravity_directions(7, seed=2), np.linspace(0.0, 12.0, 7)
+    clean = _readings(
+        g_S, t, 0.05, np.array([0.001, 0.0, 0.002]), np.zeros(3), np.zeros(3), np.zeros(3)
+    )
+    noisy = clean + rng.normal(0.0, [0.01] * 3 + [5e-4] * 3, size=clean.shape)
+    fit = fit_tool_load(g_S, noisy, t, NOMINAL_MASS, NOMINAL_COM)
+    A = tool_load_regressor(g_S, t)
+    theta = np.linalg.lstsq(A, noisy.ravel(), None)[0]
+    res = (noisy.ravel() - A @ theta).reshape(7, 6)
+    assert fit.residual_rms[0] == pytest.approx(np.sqrt(np.mean(res[:, :3] ** 2)), rel=1e-9)
+    assert fit.residual_rms[1] == pytest.approx(np.sqrt(np.mean(res[:, 3:] ** 2)), rel=1e-9)
+    s2 = float(res.ravel() @ res.ravel()) / (42 - 13)
+    np.testing.assert_allclose(fit.sigma, np.sqrt(np.diag(s2 * np.linalg.inv(A.T @ A))), rtol=1e-9)
+    assert fit.condition == pytest.approx(condition_number(A))
+    np.testing.assert_allclose(fit.torque_offset, theta[10:], rtol=1e-9)
+
+
+def test_four_poses_are_enough_and_the_condition_bar_is_inclusive():
+    g_S = 9.81 * np.array([[0, 0, -1.0], [1.0, 0, 0], [0, 1.0, 0], [-0.6, -0.6, 0.53]])
+    g_S /= np.linalg.norm(g_S, axis=1, keepdims=True) / 9.81
+    t = np.array([0.0, 3.0, 7.0, 12.0])
+    readings = _readings(g_S, t, 0.1, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    cond = condition_number(tool_load_regressor(g_S, t))
+    fit = fit_tool_load(g_S, readings, t, NOMINAL_MASS, NOMINAL_COM, max_condition=cond)
+    assert fit.mass == pytest.approx(NOMINAL_MASS + 0.1, abs=1e-9)
+    with pytest.raises(AfpInputError, match="^tool-load identification: the poses' regressor"):
+        fit_tool_load(g_S, readings, t, NOMINAL_MASS, NOMINAL_COM, max_condition=cond * 0.999)
+
+
+def test_nearly_one_orientation_is_refused_with_the_setting_to_change():
+    g = np.array([0.0, 0.0, -9.81])
+    g_S = np.array([g + 1e-4 * k * np.array([1.0, -1.0, 0.5]) for k in range(6)])
+    cond = condition_number(tool_load_regressor(g_S, np.arange(6.0)))
+    assert np.isfinite(cond) and cond > 100
+    with pytest.raises(AfpInputError) as info:
+        fit_tool_load(g_S, np.zeros((6, 6)), np.arange(6.0), NOMINAL_MASS, NOMINAL_COM)
+    assert str(info.value) == (
+        f"tool-load identification: the poses' regressor has condition number {cond:.3g} "
+        "(> 100): the tool orientations do not tell load and offsets apart; turn the wrist "
+        "further between poses (commission.load_wrist)"
+    )
+    with pytest.raises(AfpInputError) as info:
+        fit_tool_load(g_S[:3], np.zeros((3, 6)), np.arange(3.0), NOMINAL_MASS, NOMINAL_COM)
+    assert str(info.value) == (
+        "tool-load identification: 3 poses; it needs at least 4 tool orientations "
+        "(13 unknowns, 6 readings a pose; commission.load_poses)"
+    )
+
+
+def test_friction_fit_reports_the_stribeck_velocity_and_residuals():
+    speeds = np.array([0.04, 0.07, 0.1, 0.15, 0.25, 0.4, 0.55])
+    v = np.column_stack([np.concatenate([speeds, -speeds])] * 2)
+    r = np.column_stack(
+        [_friction(v[:, 0], 5.0, 6.0, 12.0, 0.06), _friction(v[:, 1], 2.0, 3.0, 4.0, 0.1)]
+    )
+    fit = fit_joint_friction(v, r)
+    from afp_drake.cell.identification import STRIBECK_GRID
+
+    for j, vs in enumerate((0.06, 0.1)):
+        nearest = STRIBECK_GRID[np.argmin(np.abs(np.log(STRIBECK_GRID / vs)))]
+        assert fit.stribeck_velocity[j] == pytest.approx(nearest, rel=0.11)
+    assert (fit.residual_rms < 0.02).all() and (fit.residual_rms > 0).all()
+    noisy = r + np.random.default_rng(0).normal(0.0, 0.05, r.shape)
+    assert (fit_joint_friction(v, noisy).residual_rms > 0.02).all()
+
+
+def test_friction_rising_with_speed_falls_back_to_coulomb_and_viscous():
+    """Sliding friction above the breakaway (F_s < F_c) has no Stribeck dip: the fit is
+    Coulomb + viscous, F_s = F_c, at the grid's first v_s."""
+    from afp_drake.cell.identification import STRIBECK_GRID
+
+    speeds = np.array([0.04, 0.07, 0.1, 0.15, 0.25, 0.4, 0.55])
+    v = np.column_stack([np.concatenate([speeds, -speeds])])
+    r = _friction(v, 5.0, 3.0, 10.0, 0.08)  # dips below F_c at low speed
+    fit = fit_joint_friction(v, r)
+    assert fit.static[0] == fit.coulomb[0]
+    assert fit.stribeck_velocity[0] == STRIBECK_GRID[0]
+    A = np.column_stack([v[:, 0], np.sign(v[:, 0])])
+    x = np.linalg.lstsq(A, r[:, 0], None)[0]
+    assert fit.viscous[0] == pytest.approx(x[0]) and fit.coulomb[0] == pytest.approx(x[1])
+    assert fit.residual_rms[0] == pytest.approx(np.sqrt(np.mean((r[:, 0] - A @ x) ** 2)))
+
+
+def test_a_standing_joint_is_no_speed():
+    speeds = np.array([0.1, 0.2, 0.3])
+    v = np.column_stack([np.concatenate([speeds, -speeds[:2], [0.0]])])
+    with pytest.raises(AfpInputError) as info:
+        fit_joint_friction(v, np.zeros_like(v))
+    assert str(info.value) == (
+        "friction identification: joint 1 ran at fewer than 3 negative speeds; it needs 3 "
+        "or more each way (commission.friction_speeds)"
+    )

@@ -67,6 +67,10 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/cell/test_ft_kernel.py",
     ),
     "afp_drake/paths/surface_normals.py": ("tests/paths/test_surface_normals.py",),
+    "afp_drake/cell/identification.py": ("tests/cell/test_identification.py",),
+    "afp_drake/controllers/friction_feedforward.py": (
+        "tests/controllers/test_friction_feedforward.py",
+    ),
     "afp_drake/sim/sanity.py": ("tests/sim/test_sanity.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
