@@ -24,11 +24,11 @@ class FrictionFeedforward(LeafSystem):
 
     def __init__(self, coulomb, static, viscous, stribeck_velocity, smoothing_velocity=0.02):
         super().__init__()
-        self._c = np.asarray(coulomb, dtype=float)
+        self._c = np.array(coulomb, float)
         n = len(self._c)
-        self._s = np.asarray(static, dtype=float)
-        self._v = np.asarray(viscous, dtype=float)
-        self._vs = np.asarray(stribeck_velocity, dtype=float)
+        self._s = np.array(static, float)
+        self._v = np.array(viscous, float)
+        self._vs = np.array(stribeck_velocity, float)
         for name, a in (("static", self._s), ("viscous", self._v), ("stribeck_velocity", self._vs)):
             if a.shape != (n,) or not np.isfinite(a).all():
                 raise AfpInputError(f"FrictionFeedforward: {name} needs {n} finite values")
@@ -39,7 +39,7 @@ class FrictionFeedforward(LeafSystem):
         self.DeclareVectorOutputPort("tau_ff", n, self._calc)
 
     def torque(self, v_d: np.ndarray) -> np.ndarray:
-        v = np.asarray(v_d, dtype=float)
+        v = np.array(v_d, float)
         level = self._c + (self._s - self._c) * np.exp(-((v / self._vs) ** 2))
         return self._v * v + level * np.tanh(v / self._eps)
 

@@ -59,3 +59,64 @@ def test_the_run_adds_it_to_gravity_compensation():
     )
     with pytest.raises(AfpInputError, match="friction_feedforward needs the identified"):
         build_afp_diagram(with_values(base, {"controller.friction_feedforward": True}, "test"))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ([1.0, 1.0], [1.0], [1.0, 1.0], [0.1, 0.1]),
+            "FrictionFeedforward: static needs 2 finite values",
+        ),
+        (
+            ([1.0, 1.0], [1.0, 1.0], [1.0, np.nan], [0.1, 0.1]),
+            "FrictionFeedforward: viscous needs 2 finite values",
+        ),
+        (
+            ([1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.1]),
+            "FrictionFeedforward: stribeck_velocity needs 2 finite values",
+        ),
+        (
+            ([1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.1, 0.0]),
+            "FrictionFeedforward: the velocities v_s and v_ε must be > 0",
+        ),
+    ],
+)
+def test_bad_parameters_are_named(args, message):
+    with pytest.raises(AfpInputError) as info:
+        FrictionFeedforward(*args)
+    assert str(info.value) == message
+
+
+def test_a_zero_smoothing_velocity_is_refused():
+    with pytest.raises(AfpInputError, match="^FrictionFeedforward: the velocities"):
+        FrictionFeedforward([1.0], [1.0], [1.0], [0.1], 0.0)
+    default = FrictionFeedforward([1.0], [1.0], [0.0], [0.1])
+    assert default.torque(np.array([0.02]))[0] == pytest.approx(np.tanh(1.0))  # v_ε 0.02
+
+
+class _Joint:
+    def __init__(self, k):
+        self.k = k
+
+    def velocity_start(self):
+        return self.k
+
+
+def test_from_identified_puts_each_joint_at_its_velocity_index_and_smooths_as_asked():
+    identified = IdentifiedCell(
+        friction_coulomb=[1.0, 2.0, 3.0],
+        friction_static=[1.0, 2.0, 3.0],
+        friction_viscous=[10.0, 20.0, 30.0],
+        friction_stribeck_velocity=[0.1, 0.1, 0.1],
+    )
+    ff = from_identified(identified, 0.05, [_Joint(2), _Joint(0), _Joint(1)])
+    v = np.array([0.05, 0.05, 0.05])
+    expected = np.array([20.0, 30.0, 10.0]) * v + np.array([2.0, 3.0, 1.0]) * np.tanh(1.0)
+    np.testing.assert_allclose(ff.torque(v), expected, rtol=1e-12)
+    with pytest.raises(AfpInputError) as info:
+        from_identified(IdentifiedCell(), 0.02, [])
+    assert str(info.value) == (
+        "controller.friction_feedforward needs the identified friction "
+        "(cell.identified.friction_*: afp-drake commission, or simulate --commission)"
+    )
