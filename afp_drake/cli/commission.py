@@ -12,7 +12,7 @@ import yaml
 
 from afp_drake.cli.common import add_preset_arguments
 from afp_drake.sim.commission import commission
-from afp_drake.sim.outputs import commission_lines
+from afp_drake.sim.outputs import commission_lines, jsonable
 from afp_drake.sim.resolve import resolve_config
 
 
@@ -30,7 +30,7 @@ def write_commission(result, out: Path, label: str) -> dict[str, Path]:
         "# What `afp-drake commission` identified; a run loads it with --config this file\n"
         + yaml.safe_dump(identified, sort_keys=False)
     )
-    files["report"].write_text(json.dumps(result.report, indent=2, default=float) + "\n")
+    files["report"].write_text(json.dumps(jsonable(result.report), indent=2) + "\n")
     lines = [f"# Commissioning: {label}", "", *commission_lines(result.report)]
     files["markdown"].write_text("\n".join(lines) + "\n")
     return files

@@ -190,3 +190,16 @@ def test_the_identified_yaml_loads_as_a_config(tmp_path, commissioned):
     for key, value in want.items():
         np.testing.assert_allclose(got[key], value, rtol=1e-12, err_msg=key)
     assert "tool" in files["markdown"].read_text()
+    import json
+
+    report = json.loads(files["report"].read_text())  # strict JSON: no NaN
+    assert report["errors"]["tool_mass_kg"] == pytest.approx(
+        commissioned.report["errors"]["tool_mass_kg"]
+    )
+    # a relative error of a zero truth (no friction on a joint) is written as null
+    errors = {**commissioned.report["errors"], "friction_coulomb_rel": [float("nan")] * 6}
+    nan_case = dataclasses.replace(commissioned, report={**commissioned.report, "errors": errors})
+    files = write_commission(nan_case, tmp_path / "nan", "test")
+    text = files["report"].read_text()
+    assert "NaN" not in text
+    assert json.loads(text)["errors"]["friction_coulomb_rel"] == [None] * 6
