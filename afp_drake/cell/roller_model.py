@@ -166,8 +166,8 @@ class RollerCompression:
             for j, row in enumerate(rows):
                 if not (0.0 < force < row[-1]):
                     raise AfpInputError(
-                        f"the roller's compression is tabulated up to {row[-1]:.3g} N; got "
-                        f"{force:.3g} N"
+                        f"the roller's compression is tabulated up to {row[-1]:.3g} N; a "
+                        f"touch held {force:.3g} N (lower commission.probe_force)"
                     )
                 grid[i, j] = np.interp(force, row, DEPTHS)
         return self._bilinear(grid, curvature, tilt)

@@ -1,5 +1,5 @@
-"""`afp-drake commission`: the cell identifies its tool load, its F/T sensor's offsets and
-its joints' friction from its own sensors (docs/commissioning.md)."""
+"""`afp-drake commission`: the cell identifies its tool load, its F/T sensor's offsets, the
+part's pose (by touch) and its joints' friction from its own sensors (docs/commissioning.md)."""
 
 from __future__ import annotations
 
@@ -52,8 +52,9 @@ def _run_cli(args: argparse.Namespace) -> int:
 def register_cli(subparsers) -> None:
     p = subparsers.add_parser(
         "commission",
-        help="identify the tool load, the F/T offsets and the joints' friction from the "
-        "cell's own sensors; write identified.yaml for later runs",
+        help="identify the tool load, the F/T offsets, the part's pose (by touch: the roller "
+        "presses on the part) and the joints' friction from the cell's own sensors; write "
+        "identified.yaml for later runs",
         description=__doc__.split("\n\n")[0],
     )
     add_preset_arguments(p)

@@ -178,9 +178,10 @@ def register_cli(subparsers) -> None:
     p.add_argument(
         "--commission",
         action="store_true",
-        help="commission the cell first (tool load, F/T offsets, joint friction from its own "
-        "sensors, as `afp-drake commission`) and lay with what it found; the summary "
-        "reports the identified values and their errors (sets commission.enabled)",
+        help="commission the cell first (tool load, F/T offsets, the part's pose by touch, "
+        "joint friction, from its own sensors, as `afp-drake commission`) and lay with what "
+        "it found, the courses planned on the registered part; the summary reports the "
+        "identified values and their errors (sets commission.enabled)",
     )
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -9,7 +9,9 @@
    hold and gravity in S (from the encoders' q) give the linear least squares of
    `cell.identification.fit_tool_load`: the tool's mass and centre of mass, the force
    offset and its drift, the torque offset; the regressor's condition number is reported.
-2. **Joint friction.** All six joints run together at `friction_speeds`, each speed out
+2. **The part's pose, by touch** (`sim.commission_probe`, `planning.registration`): guarded
+   moves of the roller onto the courses' skin and the part's side faces, fitted on its mesh.
+3. **Joint friction.** All six joints run together at `friction_speeds`, each speed out
    and back; per constant-speed window, the drives' mean torque minus the rigid-body
    model's inverse dynamics (with the load of step 1) is the friction torque, fitted per
    joint by `fit_joint_friction` (Coulomb, viscous, breakaway and Stribeck velocity).
@@ -175,7 +177,12 @@ class _Planner:
             d = min(self.clearance(self.q_air + f * travel * s) for f in (0.5, 1.0))
             if d > best_d:
                 best, best_d = s, d
-        if best is None or best_d < c.clearance:
+        if best is None:
+            raise AfpInputError(
+                f"commission: every direction of the friction moves ({travel:g} rad per joint "
+                "from the air pose) leaves a joint's limits; lower commission.friction_travel"
+            )
+        if best_d < c.clearance:
             raise AfpInputError(
                 f"commission: the friction moves ({travel:g} rad per joint) come within "
                 f"{max(best_d, 0.0) * 1e3:.0f} mm of the part (commission.clearance = "
@@ -222,7 +229,13 @@ def _identify_friction(rig: CommissionCell, planner: _Planner, model, c):
     rig.move_to(planner.q_air, c.move_time)
     windows = []
     for v in c.friction_speeds:
-        cruise = max(0.3, min(1.0, travel / v - RAMP_S))
+        cruise = min(1.0, travel / v - RAMP_S)
+        if cruise < 0.2:
+            raise AfpInputError(
+                f"commission.friction_speeds: {v:g} rad/s leaves {max(cruise, 0.0):.2g} s at "
+                f"speed within commission.friction_travel = {travel:g} rad (0.2 s needed); "
+                "lower the speed or raise friction_travel"
+            )
         t, pos, vel = _trapezoid(v, cruise)
         for direction in (1.0, -1.0):
             t0 = rig.time
@@ -260,10 +273,13 @@ def commission(config, progress: bool = False) -> CommissionResult:
             "joint_friction)"
         )
     planner = _Planner(run)
-    rig = CommissionCell(cfg, run.part_mesh, planner.q_start, c)
+    # The rig's sensor and models are the nominal ones (an earlier identification does
+    # not enter what is measured now); a step switched off keeps its earlier values.
+    bare = dataclasses.replace(cfg, cell=dataclasses.replace(cfg.cell, identified=IdentifiedCell()))
+    rig = CommissionCell(bare, run.part_mesh, planner.q_start, c)
     cell = rig.cell
     nominal_mass, nominal_com = _nominal_tool(cell)
-    identified = IdentifiedCell()
+    identified = cfg.cell.identified
     report: dict = {"steps": []}
     rig.move_to(planner.q_air, max(2.0, c.move_time))
     if c.tool_load:

@@ -10,8 +10,9 @@ from afp_drake.errors import AfpInputError
 
 @dataclass
 class CommissionConfig:
-    """Commissioning: the tool load and the F/T offsets from static poses in free air,
-    then the joints' friction from constant-speed moves (docs/commissioning.md)."""
+    """Commissioning: the tool load and the F/T offsets from static poses in free air, the
+    part's pose by touch, then the joints' friction from constant-speed moves
+    (docs/commissioning.md)."""
 
     #: Commission before the run and lay with what it found (simulate --commission).
     enabled: bool = False
@@ -36,8 +37,6 @@ class CommissionConfig:
     probe_speed: float = 0.005  # m/s, of the guarded moves
     probe_standoff: float = 0.012  # m, where a guarded move starts, off the expected touch
     probe_force: float = 2.5  # N: a guarded move stops when the F/T force exceeds this
-    #: N: the force rise between this and probe_force is extrapolated to the touch.
-    probe_force_low: float = 0.3
     #: m: the least distance from the roller to the part any commissioning pose keeps.
     clearance: float = 0.04
     #: N·m/rad: the drives' position loop for the commissioning moves (JointPid), per joint.
@@ -66,11 +65,6 @@ class CommissionConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and lo <= v <= hi):
                 raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [{lo:g}, {hi:g}] {unit}")
-        if not (0.0 < self.probe_force_low < 0.5 * self.probe_force):
-            raise AfpInputError(
-                f"{prefix}.probe_force_low = {self.probe_force_low!r} must be in (0, "
-                f"probe_force / 2 = {self.probe_force / 2:g}) N"
-            )
         if not (isinstance(self.probes_skin, int) and 3 <= self.probes_skin <= 30):
             raise AfpInputError(
                 f"{prefix}.probes_skin = {self.probes_skin!r} must be an integer in [3, 30]"

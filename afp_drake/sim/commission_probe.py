@@ -1,15 +1,15 @@
 """Part registration by touch, run on the commissioning rig (`sim.commission`).
 
-For each probe of `planning.registration.plan` (touches on the courses' skin and on the
-faces along the direction the skin sees least), the arm moves above the probe's start in
-free air, descends to it, and makes a guarded move along the probe's direction at
-`commission.probe_speed` that stops when the F/T force exceeds `probe_force`. The touch
-is where the force starts: the rise between `probe_force_low` and `probe_force`, against
-the roller's travel along the probe direction (forward kinematics of the encoders, the
-sensor's known filter and delay taken off), is extrapolated to zero force by a power law
-F = (a (s − s₀))^p (p fitted), so the roller's compression drops out of the touch. The
-reading is the sensor's with the identified offsets and tool load taken off. The touches
-are fitted by `registration.fit_part_pose` on the part's own mesh.
+For each probe of `plan` (touches on the courses' skin and on the side faces the skin sees
+least), the arm moves above the probe's start in free air, descends to it, and makes a
+guarded move along the probe's direction at `commission.probe_speed` that stops when the
+F/T force exceeds `probe_force` (the reading with the identified offsets and tool load
+taken off). The arm holds PROBE_SETTLE_S, then the force and the encoders' pose are
+averaged over PROBE_AVERAGE_S: the touch is that pose, pressing with that force, the
+roller's edge δ(F, κ, tilt) deep in the part (`cell.roller_model`). The touches are fitted
+by `registration.fit_part_pose` on the part's mesh as the plant collides with it. The
+compression is modelled on a rigid part: a compliant one (`cell.part.hydroelastic_modulus`)
+is refused.
 """
 
 from __future__ import annotations
@@ -232,6 +232,12 @@ def register(rig, planner, run, identified, nominal_tool, c, progress=False):
     """Probes the part and fits its pose; returns (fit, report)."""
     config = run.config
     X_WP0 = config.cell.part.placement.X_WP()
+    if config.cell.part.hydroelastic_modulus > 0:
+        raise AfpInputError(
+            "part registration by touch models the roller's compression on a rigid part; "
+            f"cell.part.hydroelastic_modulus = {config.cell.part.hydroelastic_modulus:g} Pa "
+            "would sink the touches deeper (set commission.part_registration: false)"
+        )
     roller = roller_probe(rig.cell)
     part_W = (X_WP0 @ np.asarray(run.part_mesh.mesh.vertices).T).T
     z_safe = float(part_W[:, 2].max()) + SAFE_HEIGHT

@@ -115,12 +115,43 @@ def test_a_run_laid_with_the_identified_cell_holds_its_nominal_path_and_force():
     assert abs(c["errors"]["tool_mass_kg"]) < 0.002 and c["sim_time_s"] > 0
 
 
+def test_commissioning_again_measures_afresh_and_keeps_what_it_does_not_redo():
+    """An earlier identification (here a wrong one, loaded as identified.yaml would be)
+    does not enter the new measurement; the friction, not redone, is kept."""
+    earlier = {
+        "cell.identified.tool_mass": 1.5,
+        "cell.identified.p_SToolcm": [0.0, 0.0, 0.05],
+        "cell.identified.friction_coulomb": [1.0] * 6,
+        "cell.identified.friction_static": [1.0] * 6,
+        "cell.identified.friction_viscous": [10.0] * 6,
+        "cell.identified.friction_stribeck_velocity": [0.05] * 6,
+    }
+    steps = {"commission.part_registration": False, "commission.joint_friction": False}
+    result = commission(_config(earlier | steps | {"cell.payload.mass": 0.1}))
+    e = result.report["errors"]
+    assert abs(e["tool_mass_kg"]) < 0.002
+    assert result.identified.tool_mass == pytest.approx(e["true_tool_mass_kg"], abs=0.002)
+    assert result.identified.friction_coulomb == [1.0] * 6
+
+
 @pytest.mark.parametrize(
     ("values", "message"),
     [
         ({"commission.load_poses": 3}, "commission.load_poses = 3 must be an integer in"),
         ({"commission.load_wrist": [0.1, 0.8, 1.5]}, "commission.load_wrist.*at least 0.2 rad"),
         ({"commission.friction_speeds": [0.1, 0.2]}, "commission.friction_speeds.*3 or more"),
+        (
+            {
+                "commission.friction_speeds": [0.1, 0.2, 1.0],
+                "commission.tool_load": False,
+                "commission.part_registration": False,
+            },
+            "commission.friction_speeds: 1 rad/s leaves 0.1 s at speed",
+        ),
+        (
+            {"cell.part.hydroelastic_modulus": 1e6, "commission.tool_load": False},
+            "registration by touch models the roller's compression on a rigid part",
+        ),
         ({"cell.identified.tool_mass": 1.0}, "cell.identified.p_SToolcm = \\[\\] needs 3"),
     ],
 )
