@@ -380,3 +380,22 @@ def connect_ft_sensor(builder, plant: MultibodyPlant, sensor: ForceTorqueSensor)
             plant.get_body_spatial_accelerations_output_port(),
             sensor.GetInputPort("body_spatial_accelerations"),
         )
+
+
+def add_ft_sensor(builder, cell, config: FtSensorConfig, tare=None) -> ForceTorqueSensor:
+    """The cell's F/T sensor (its tool model `cell.tool_mass`, `p_SToolcm`, `M_SToolSo_S`)
+    added to `builder` as "ft_sensor" and connected to the plant."""
+    sensor = builder.AddNamedSystem(
+        "ft_sensor",
+        ForceTorqueSensor(
+            cell.plant,
+            cell.ft_weld,
+            cell.tool_mass,
+            cell.p_SToolcm,
+            config,
+            cell.M_SToolSo_S,
+            tare=tare,
+        ),
+    )
+    connect_ft_sensor(builder, cell.plant, sensor)
+    return sensor

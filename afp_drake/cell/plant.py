@@ -268,17 +268,12 @@ def _with_point_mass(mass, p_SCm, M_SSo_S, dm, p_S):
     return total, (mass * np.asarray(p_SCm) + dm * np.asarray(p_S)) / total, M
 
 
-def add_afp_head(
-    plant: MultibodyPlant, parent_frame: Frame, roller: RollerConfig
-) -> tuple[ModelInstanceIndex, Frame]:
-    """Adds the head model welded to `parent_frame` (the flange), registers the roller's
-    compliant hydroelastic cylinder and adds the contact frame C. Returns (head, C)."""
-    (head,) = Parser(plant).AddModels(str(HEAD_URDF))
-    plant.WeldFrames(parent_frame, plant.GetFrameByName("afp_adapter", head))
-    roller_body = plant.GetBodyByName("roller", head)
-    # Axle along y: rotate the cylinder's z axis onto y.
-    X_RG = RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0), np.zeros(3))
-    shape = Cylinder(roller.radius, roller.width)
+#: The roller's cylinder in its body frame: its axle (the cylinder's z) along y.
+X_RG = RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0), np.zeros(3))
+
+
+def roller_contact_properties(roller: RollerConfig) -> ProximityProperties:
+    """The roller's compliant hydroelastic and contact-material properties."""
     props = ProximityProperties()
     AddCompliantHydroelasticProperties(
         resolution_hint=roller.resolution_hint,
@@ -290,6 +285,19 @@ def add_afp_head(
         friction=CoulombFriction(roller.mu_static, roller.mu_dynamic),
         properties=props,
     )
+    return props
+
+
+def add_afp_head(
+    plant: MultibodyPlant, parent_frame: Frame, roller: RollerConfig
+) -> tuple[ModelInstanceIndex, Frame]:
+    """Adds the head model welded to `parent_frame` (the flange), registers the roller's
+    compliant hydroelastic cylinder and adds the contact frame C. Returns (head, C)."""
+    (head,) = Parser(plant).AddModels(str(HEAD_URDF))
+    plant.WeldFrames(parent_frame, plant.GetFrameByName("afp_adapter", head))
+    roller_body = plant.GetBodyByName("roller", head)
+    shape = Cylinder(roller.radius, roller.width)
+    props = roller_contact_properties(roller)
     plant.RegisterCollisionGeometry(roller_body, X_RG, shape, "roller_collision", props)
     plant.RegisterVisualGeometry(
         roller_body, X_RG, shape, "roller_visual", np.array([0.15, 0.15, 0.15, 1.0])

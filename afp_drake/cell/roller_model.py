@@ -21,7 +21,6 @@ from functools import lru_cache
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import (
-    AddCompliantHydroelasticProperties,
     AddContactMaterial,
     AddRigidHydroelasticProperties,
     Box,
@@ -37,6 +36,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import CoulombFriction
 
 from afp_drake.cell.config import RollerConfig
+from afp_drake.cell.plant import X_RG, roller_contact_properties
 from afp_drake.errors import AfpInputError
 
 #: Curvatures (1/m) of the table: flat, then cylinders of radius 0.5 and 0.12 m.
@@ -59,19 +59,10 @@ def _forces(roller: RollerConfig, curvature: float, side: str, tilt: float = 0.0
     scene_graph = SceneGraph()
     source = scene_graph.RegisterSource("roller_model")
     frame = scene_graph.RegisterFrame(source, GeometryFrame("C"))
-    props = ProximityProperties()
-    AddCompliantHydroelasticProperties(
-        resolution_hint=roller.resolution_hint,
-        hydroelastic_modulus=roller.hydroelastic_modulus,
-        properties=props,
-    )
-    AddContactMaterial(
-        dissipation=roller.hunt_crossley_dissipation,
-        friction=CoulombFriction(roller.mu_static, roller.mu_dynamic),
-        properties=props,
-    )
-    # As in add_afp_head: the cylinder's axis along y, C at its lowest point.
-    X_CG = RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0), [0.0, 0.0, -roller.radius])
+    props = roller_contact_properties(roller)
+    # As add_afp_head registers it: C at the roller's lowest point, the roller body R at
+    # its axle, R above C by the radius.
+    X_CG = RigidTransform([0.0, 0.0, -roller.radius]) @ X_RG
     roller_id = scene_graph.RegisterGeometry(
         source, frame, GeometryInstance(X_CG, Cylinder(roller.radius, roller.width), "roller")
     )
@@ -139,12 +130,6 @@ class RollerCompression:
             r.mu_dynamic,
             r.resolution_hint,
         )
-
-    def force(self, depth: float, curvature: float = 0.0, tilt: float = 0.0) -> float:
-        """The elastic contact force (N) at a penetration of the edge's middle (m)."""
-        table = _table(*self._key)
-        grid = [[np.interp(depth, DEPTHS, row) for row in rows] for rows in table]
-        return self._bilinear(np.array(grid), curvature, tilt)
 
     def depth(self, force: float, curvature: float = 0.0, tilt: float = 0.0) -> float:
         """The penetration (m) of the edge's middle at a force (N), on a part of that

@@ -65,21 +65,19 @@ class RollerProbe:
         poly = np.column_stack([radius * np.sin(a), -radius + radius * np.cos(a)])
         return RollerProbe(poly, width)
 
-    def feature_points_C(self, vertices=None) -> np.ndarray:
-        """Points on the prism's vertex lines (of `vertices`, polygon indices; all by
-        default), sampled every `spacing` along the axle."""
+    def feature_points_C(self, vertices) -> np.ndarray:
+        """Points on the prism's vertex lines of `vertices` (polygon indices), sampled
+        every `spacing` along the axle."""
         ys = np.linspace(-self.width / 2, self.width / 2, int(self.width / self.spacing) + 1)
-        poly = self.polygon_xz if vertices is None else self.polygon_xz[list(vertices)]
+        poly = self.polygon_xz[list(vertices)]
         px, pz = poly[:, 0], poly[:, 1]
         return np.stack(
             [np.repeat(px, len(ys)), np.tile(ys, len(px)), np.repeat(pz, len(ys))], axis=1
         )
 
-    def vertices_near(self, p_C: np.ndarray, neighbours: int = 1) -> list[int]:
-        """The polygon vertex nearest a roller point (in C) and its neighbours."""
-        k = int(np.argmin(np.linalg.norm(self.polygon_xz - p_C[[0, 2]], axis=1)))
-        n = len(self.polygon_xz)
-        return sorted({(k + i) % n for i in range(-neighbours, neighbours + 1)})
+    def nearest_vertex(self, p_C: np.ndarray) -> int:
+        """The polygon vertex nearest a roller point (in C)."""
+        return int(np.argmin(np.linalg.norm(self.polygon_xz - p_C[[0, 2]], axis=1)))
 
 
 @dataclass
@@ -292,7 +290,7 @@ class TouchModel:
     def contact_line(self, p_C_contact: np.ndarray) -> np.ndarray:
         """The vertex line (roller points in C) through the polygon vertex nearest
         `p_C_contact`."""
-        return self.roller.feature_points_C(self.roller.vertices_near(p_C_contact, 0))
+        return self.roller.feature_points_C([self.roller.nearest_vertex(p_C_contact)])
 
     def line_gap(self, X_WP: RigidTransform, X_WC: RigidTransform, line_C: np.ndarray) -> float:
         """The mean signed distance (m) of a roller line (in C, the roller at X_WC) to the

@@ -392,8 +392,3 @@ def truth_errors(cfg, cell, identified: IdentifiedCell) -> dict:
     out["true_tool_mass_kg"] = true_mass
     out["true_tool_com_m"] = true_com.tolist()
     return out
-
-
-def commission_summary(result: CommissionResult) -> dict:
-    """The run summary's `commissioning` entry: what was found, how well, how long."""
-    return dict(result.report)

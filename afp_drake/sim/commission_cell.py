@@ -27,11 +27,10 @@ from pydrake.systems.primitives import Adder, Demultiplexer, LogVectorOutput, Tr
 from pydrake.trajectories import PiecewisePolynomial
 
 from afp_drake.cell.disturbances import JointFriction
-from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
+from afp_drake.cell.ft_sensor import add_ft_sensor
 from afp_drake.cell.plant import CellHandles, add_afp_cell, nominal_model_plant
 from afp_drake.controllers import JointPid
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
-from afp_drake.errors import AfpInputError
 
 
 @dataclass
@@ -105,18 +104,7 @@ class CommissionCell:
                 friction.GetOutputPort("tau_friction"),
                 plant.get_applied_generalized_force_input_port(),
             )
-        self._ft = builder.AddNamedSystem(
-            "ft_sensor",
-            ForceTorqueSensor(
-                plant,
-                cell.ft_weld,
-                cell.tool_mass,
-                cell.p_SToolcm,
-                config.ft_sensor,
-                cell.M_SToolSo_S,
-            ),
-        )
-        connect_ft_sensor(builder, plant, self._ft)
+        self._ft = add_ft_sensor(builder, cell, config.ft_sensor)
         dt = self.time_step
         self._logs = {
             "x": LogVectorOutput(plant.get_state_output_port(), builder, dt),
@@ -144,9 +132,6 @@ class CommissionCell:
     def q_commanded(self) -> np.ndarray:
         """Where the last command ends (q_d now, once it has)."""
         return self._q_d_end.copy()
-
-    def wrench(self) -> np.ndarray:
-        return self._ft.GetOutputPort("wrench_S").Eval(self._ft_context).copy()
 
     def _command(self, trajectory: PiecewisePolynomial) -> None:
         self._source.UpdateTrajectory(trajectory)
@@ -241,8 +226,3 @@ class CommissionCell:
 
 def _constant(q: np.ndarray, t: float) -> PiecewisePolynomial:
     return PiecewisePolynomial.ZeroOrderHold([t, t + 1e6], np.column_stack([q, q]))
-
-
-def check_reachable(ok: bool, what: str) -> None:
-    if not ok:
-        raise AfpInputError(what)

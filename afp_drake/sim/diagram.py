@@ -36,7 +36,7 @@ from pydrake.systems.primitives import (
 
 from afp_drake.cell.contact_patch import ContactPatch
 from afp_drake.cell.disturbances import JointFriction, TowTension
-from afp_drake.cell.ft_sensor import ForceTorqueSensor, connect_ft_sensor
+from afp_drake.cell.ft_sensor import add_ft_sensor
 from afp_drake.cell.plant import CellHandles, add_afp_cell
 from afp_drake.controllers import (
     ContactState,
@@ -170,19 +170,7 @@ def _add_sensing(
 ) -> dict:
     """F/T sensor, contact-frame kinematics (J_C), contact patch and contact state."""
     plant, c = cell.plant, config.controller
-    ft = builder.AddNamedSystem(
-        "ft_sensor",
-        ForceTorqueSensor(
-            plant,
-            cell.ft_weld,
-            cell.tool_mass,
-            cell.p_SToolcm,
-            config.ft_sensor,
-            cell.M_SToolSo_S,
-            tare=config.cell.identified,
-        ),
-    )
-    connect_ft_sensor(builder, plant, ft)
+    ft = add_ft_sensor(builder, cell, config.ft_sensor, tare=config.cell.identified)
     builder.Connect(refs.frame["normal_W"], ft.GetInputPort("normal_W"))
     kin = builder.AddNamedSystem("contact_kinematics", ContactKinematics(plant, cell.contact_frame))
     builder.Connect(plant.get_state_output_port(), kin.GetInputPort("state"))

@@ -21,7 +21,7 @@ from pydrake.systems.analysis import Simulator
 from afp_drake.cell.config import part_stl_path
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
-from afp_drake.sim.commission import commission, commission_summary
+from afp_drake.sim.commission import commission
 from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
@@ -379,7 +379,7 @@ def run_simulation(
         result.files["config"] = str(out / "config.yaml")
     result.summary.update(preset=resolved.label, overrides=list(resolved.overrides))
     if commissioned is not None:
-        result.summary["commissioning"] = commission_summary(commissioned)
+        result.summary["commissioning"] = dict(commissioned.report)
     result.out_dir = out
     if out is not None:
         write_run_folder(result, out, keep_log, figures, meshcat if replay else None)

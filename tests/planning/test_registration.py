@@ -80,6 +80,16 @@ def _exact_touch(model, probe, X_true):
     return at(0.5 * (lo + hi))
 
 
+def _nominal_jacobian(model, probes):
+    return pose_jacobian(
+        model,
+        [X_WP0 @ p.X_PC_at_touch() for p in probes],
+        X_WP0,
+        np.zeros(6),
+        [model.contact_line(p.p_C_contact) for p in probes],
+    )
+
+
 @pytest.fixture(scope="module")
 def dome_plan():
     part = _dome()
@@ -119,13 +129,7 @@ def test_a_plan_blind_to_a_translation_is_named(dome_plan):
     courses = _courses(part)
     model = TouchModel(part, ROLLER)
     probes = skin_probes(courses, ROLLER, 6)
-    J = pose_jacobian(
-        model,
-        [X_WP0 @ p.X_PC_at_touch() for p in probes],
-        X_WP0,
-        np.zeros(6),
-        [model.contact_line(p.p_C_contact) for p in probes],
-    )
+    J = _nominal_jacobian(model, probes)
     message = unseen_dof_message(J, [p.name for p in probes])
     assert message is not None
     assert "cannot see the part's" in message and "probes_face" in message
@@ -133,13 +137,7 @@ def test_a_plan_blind_to_a_translation_is_named(dome_plan):
     # with the side faces touched it sees all six
     for d in side_directions(part, DOWN_P):
         probes += face_probes(part, d, DOWN_P, ROLLER, 2)
-    J = pose_jacobian(
-        model,
-        [X_WP0 @ p.X_PC_at_touch() for p in probes],
-        X_WP0,
-        np.zeros(6),
-        [model.contact_line(p.p_C_contact) for p in probes],
-    )
+    J = _nominal_jacobian(model, probes)
     assert unseen_dof_message(J, [p.name for p in probes]) is None
 
 
