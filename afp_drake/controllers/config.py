@@ -192,6 +192,12 @@ class ControllerConfig:
     #: cell.identified.friction_*: afp-drake commission or simulate --commission).
     friction_feedforward: bool = False
     friction_smoothing_velocity: float = 0.02  # rad/s, v_ε of the feed-forward's tanh
+    #: The generalized-momentum disturbance observer (DisturbanceObserver): the joint-side
+    #: disturbance torque estimated on the controller's model and the F/T reading, and
+    #: cancelled.
+    disturbance_observer: bool = False
+    observer_bandwidth: float = 30.0  # rad/s, K_O of every joint (its low-pass)
+    observer_gain: float = 1.0  # the share of the estimate cancelled, 0–1
     contact_f_on: float = 0.5  # N, contact detected above
     contact_f_off: float = 0.2  # N, contact lost below
     #: samples the force must call for a switch (the F/T reading carries the tool's
@@ -229,6 +235,12 @@ class ControllerConfig:
             raise AfpInputError(
                 f"controller.friction_smoothing_velocity = {v!r} must be in [1e-4, 1] rad/s"
             )
+        w = self.observer_bandwidth
+        if not (np.isfinite(w) and 0 < w <= 500.0):
+            raise AfpInputError(f"controller.observer_bandwidth = {w!r} must be in (0, 500] rad/s")
+        g = self.observer_gain
+        if not (np.isfinite(g) and 0 <= g <= 1):
+            raise AfpInputError(f"controller.observer_gain = {g!r} must be in [0, 1]")
         if self.type not in CONTROLLERS:
             raise AfpInputError(
                 f"controller.type = {self.type!r}; use one of {', '.join(CONTROLLERS)}"

@@ -17,7 +17,7 @@ from pydrake.systems.primitives import (
     TrajectorySource,
 )
 
-from afp_drake.cell.plant import CellHandles
+from afp_drake.cell.plant import FT_WELD_JOINT, CellHandles, nominal_model_plant
 from afp_drake.controllers import (
     BackpropCompensator,
     ForcePi,
@@ -26,6 +26,7 @@ from afp_drake.controllers import (
     SelectionMixer,
 )
 from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
+from afp_drake.controllers.disturbance_observer import DisturbanceObserver
 from afp_drake.controllers.friction_feedforward import from_identified
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.sim.config import SimulationConfig
@@ -91,8 +92,34 @@ def add_controller(
         builder.Connect(in_contact, nn_f.GetInputPort("learning_enabled"))
         tau_q, u_f = nn_q.GetOutputPort("u"), nn_f.GetOutputPort("u")
         systems.update(nn_position=nn_q, nn_force=nn_f)
-    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs.v_d)
+    observer = None
+    if c.disturbance_observer:
+        observer = _add_observer(builder, cell, refs, sensing["ft_sensor"], c, ts)
+        systems["disturbance_observer"] = observer
+    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs.v_d, observer)
     return systems
+
+
+def _add_observer(builder, cell: CellHandles, refs: References, ft_sensor, c, ts):
+    """The disturbance observer on the controller's model: the nominal arm + head (the
+    URDF's damping, not the plant's), with the tool load commissioning identified."""
+    model = cell.model_plant
+    if model is None:
+        model = nominal_model_plant(cell.config)
+    observer = builder.AddNamedSystem(
+        "disturbance_observer",
+        DisturbanceObserver(
+            model,
+            model.GetJointByName(FT_WELD_JOINT).frame_on_child(),
+            bandwidth=c.observer_bandwidth,
+            time_step=ts,
+            gain=c.observer_gain,
+        ),
+    )
+    builder.Connect(refs.q, observer.GetInputPort("q"))
+    builder.Connect(refs.v, observer.GetInputPort("v"))
+    builder.Connect(ft_sensor.GetOutputPort("wrench_W"), observer.GetInputPort("wrench_W"))
+    return observer
 
 
 def _add_joint_pid(builder, refs: References, J_C, in_contact, c: ControllerConfig, ts: float):
@@ -136,10 +163,19 @@ def _fan_out(builder: DiagramBuilder, name: str, port: OutputPort, n: int) -> Ou
 
 
 def _add_mixer(
-    builder, cell: CellHandles, tau_q, u_f, J_C, in_contact, c: ControllerConfig, ts, v_d
+    builder,
+    cell: CellHandles,
+    tau_q,
+    u_f,
+    J_C,
+    in_contact,
+    c: ControllerConfig,
+    ts,
+    v_d,
+    observer=None,
 ):
-    """τ = (I − S)τ_q + S τ_f (+ g(q), + the friction feed-forward on v_d), saturated, to
-    the plant's actuation."""
+    """τ = (I − S)τ_q + S τ_f (+ g(q), + the friction feed-forward on v_d, + the
+    observer's cancellation), saturated, to the plant's actuation."""
     plant = cell.plant
     task_mode = c.selection_mode == "task"
     mixer = builder.AddNamedSystem(
@@ -167,6 +203,8 @@ def _add_mixer(
         builder.Connect(v_d, ff.GetInputPort("v_d"))
         feedforward.append(ff.GetOutputPort("tau_ff"))
         systems["friction_feedforward"] = ff
+    if observer is not None:
+        feedforward.append(observer.GetOutputPort("tau_comp"))
     if c.gravity_compensation:
         # The controller's model of arm + head: the plant itself, unless the plant carries
         # a payload the model does not know (cell.payload).
@@ -188,6 +226,8 @@ def _add_mixer(
             builder.Connect(port, total.get_input_port(k))
         builder.Connect(total.get_output_port(), mixer.GetInputPort("tau_feedforward"))
     builder.Connect(mixer.GetOutputPort("tau"), plant.get_actuation_input_port())
+    if observer is not None:
+        builder.Connect(mixer.GetOutputPort("tau"), observer.GetInputPort("tau"))
     systems["selection_mixer"] = mixer
     return systems
 

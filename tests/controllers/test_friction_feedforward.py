@@ -120,3 +120,76 @@ def test_from_identified_puts_each_joint_at_its_velocity_index_and_smooths_as_as
         "controller.friction_feedforward needs the identified friction "
         "(cell.identified.friction_*: afp-drake commission, or simulate --commission)"
     )
+
+
+def _track_sine(friction: bool, feedforward: bool) -> float:
+    """RMS error (m) of a PD-held slider following 0.05 sin(2π·0.5 t) m for 4 s, against
+    Coulomb + Stribeck friction on its joint, with the feed-forward of that very model."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import (
+        Adder,
+        ConstantVectorSource,
+        Demultiplexer,
+        Multiplexer,
+        Sine,
+        VectorLogSink,
+    )
+
+    from afp_drake.cell.disturbances import JointFriction
+    from afp_drake.controllers import JointPid
+    from tests.controllers.one_dof import SLIDER_URDF, TIME_STEP
+
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(TIME_STEP))
+    Parser(plant).AddModelsFromString(SLIDER_URDF, "urdf")
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    plant.Finalize()
+    state = builder.AddSystem(Demultiplexer([1, 1]))
+    builder.Connect(plant.get_state_output_port(), state.get_input_port())
+    coulomb, static, v_s = [2.0], [2.4], [0.05]
+    tau_f = builder.AddSystem(
+        JointFriction(coulomb if friction else [0.0], static if friction else [0.0], v_s[0], 0.02)
+    )
+    builder.Connect(state.get_output_port(1), tau_f.GetInputPort("v"))
+    builder.Connect(tau_f.get_output_port(), plant.get_applied_generalized_force_input_port())
+    sine = builder.AddSystem(Sine(0.05, 2 * np.pi * 0.5, 0.0, 1))
+    pid = builder.AddSystem(JointPid([100.0], [0.0], [20.0], time_step=TIME_STEP))
+    for name, port in (
+        ("q", state.get_output_port(0)),
+        ("v", state.get_output_port(1)),
+        ("q_d", sine.get_output_port(0)),
+        ("v_d", sine.get_output_port(1)),
+    ):
+        builder.Connect(port, pid.GetInputPort(name))
+    total = builder.AddSystem(Adder(2, 1))
+    builder.Connect(pid.GetOutputPort("tau_pid"), total.get_input_port(0))
+    ff = builder.AddSystem(FrictionFeedforward(coulomb, static, [0.0], v_s, 0.02))
+    builder.Connect(sine.get_output_port(1), ff.GetInputPort("v_d"))
+    if feedforward:
+        builder.Connect(ff.GetOutputPort("tau_ff"), total.get_input_port(1))
+    else:
+        zero = builder.AddSystem(ConstantVectorSource([0.0]))
+        builder.Connect(zero.get_output_port(), total.get_input_port(1))
+    builder.Connect(total.get_output_port(), plant.get_actuation_input_port())
+    log = builder.AddSystem(VectorLogSink(2))
+    both = builder.AddSystem(Multiplexer([1, 1]))
+    builder.Connect(state.get_output_port(0), both.get_input_port(0))
+    builder.Connect(sine.get_output_port(0), both.get_input_port(1))
+    builder.Connect(both.get_output_port(), log.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(4.0)
+    data = log.FindLog(simulator.get_context()).data()
+    return float(np.sqrt(np.mean((data[0] - data[1]) ** 2)))
+
+
+def test_on_a_single_joint_it_cancels_the_friction_it_models():
+    ideal = _track_sine(friction=False, feedforward=False)
+    rough = _track_sine(friction=True, feedforward=False)
+    compensated = _track_sine(friction=True, feedforward=True)
+    # measured: 3.25, 14.6 and 3.06 mm
+    assert rough > 3.0 * ideal  # the friction costs the tracking
+    assert compensated < 1.2 * ideal, (ideal, rough, compensated)
