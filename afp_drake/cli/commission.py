@@ -38,7 +38,13 @@ def write_commission(result, out: Path, label: str) -> dict[str, Path]:
 
 def _run_cli(args: argparse.Namespace) -> int:
     resolved = resolve_config(
-        args.scenario, args.test, args.controller, args.config or None, {}, args.set or ()
+        args.scenario,
+        args.test,
+        args.controller,
+        args.config or None,
+        {},
+        args.set or (),
+        cell=args.cell,
     )
     result = commission(resolved.config, progress=not args.quiet)
     files = write_commission(result, Path(args.out), resolved.label)

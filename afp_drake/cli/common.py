@@ -12,6 +12,7 @@ from afp_drake.controllers.config import CONTROLLER_HELP, CONTROLLERS
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.toolpaths import SKINS
 from afp_drake.sim.config import SCENARIO_NAMES, TEST_AMPLITUDE_N
+from afp_drake.sim.presets import CELLS
 
 
 def add_preset_arguments(
@@ -53,6 +54,15 @@ def add_preset_arguments(
         )
     if config:
         p.add_argument("--config", default="", help=config)
+    p.add_argument(
+        "--cell",
+        choices=tuple(CELLS),
+        default="ideal",
+        help="ideal: the paper's cell (default); real: every disturbance of the robustness "
+        "study at once (F/T noise and bias, the part 2 mm / 0.3° off, a 0.1 kg payload the "
+        "model does not know, the LWA 4P's joint friction, the tow's tension), with "
+        "commissioning first",
+    )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
 
 

@@ -12,7 +12,13 @@ from afp_drake.sim.schema import annotated_yaml
 def _run_cli(args) -> int:
 
     resolved = resolve_config(
-        args.scenario, args.test, args.controller, args.config or None, None, args.set or ()
+        args.scenario,
+        args.test,
+        args.controller,
+        args.config or None,
+        None,
+        args.set or (),
+        cell=args.cell,
     )
     base = preset(resolved.scenario, resolved.test, resolved.controller)
     print(f"# preset: {resolved.label}")

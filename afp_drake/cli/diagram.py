@@ -10,7 +10,9 @@ from afp_drake.sim.resolve import resolve_config
 
 
 def _run_cli(args: argparse.Namespace) -> int:
-    resolved = resolve_config(args.scenario, args.test, args.controller, None, None, args.set or ())
+    resolved = resolve_config(
+        args.scenario, args.test, args.controller, None, None, args.set or (), cell=args.cell
+    )
     path = write_diagram(resolved.config, args.out)
     print(f"diagram: {path}")
     return 0

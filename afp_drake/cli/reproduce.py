@@ -3,11 +3,12 @@
 import argparse
 from pathlib import Path
 
+from afp_drake.sim.presets import CELLS
 from afp_drake.studies.reproduce import reproduce
 
 
 def _run_cli(args: argparse.Namespace) -> int:
-    rows = reproduce(args.out, args.jobs, args.duration, args.scheduler)
+    rows = reproduce(args.out, args.jobs, args.duration, args.scheduler, args.cell)
     print((Path(args.out) / "table.md").read_text().replace("&nbsp;", " "))
     print(f"table: {Path(args.out) / 'table.md'}, {Path(args.out) / 'table.csv'}")
     print(f"claims: {Path(args.out) / 'claims.md'}, {Path(args.out) / 'claims.csv'}")
@@ -26,6 +27,13 @@ def register_cli(subparsers) -> None:
         description=__doc__.split("\n\n")[0],
     )
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument(
+        "--cell",
+        choices=tuple(CELLS),
+        default="ideal",
+        help="ideal: the paper's cell (default); real: every run on the real cell (the "
+        "robustness study's disturbances at once, commissioning first)",
+    )
     p.add_argument("--jobs", type=int, default=1, help="parallel local processes")
     p.add_argument(
         "--scheduler", default=None, help="a running Dask scheduler, tcp://HOST:PORT, instead"

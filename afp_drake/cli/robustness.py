@@ -29,6 +29,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         allow_empty=args.allow_empty,
+        cell=args.cell,
     )
     failed = [r for r in result.rows if r["error"]]
     print(

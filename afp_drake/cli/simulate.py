@@ -68,7 +68,14 @@ def resolve_from_args(args: argparse.Namespace):
             )
         flags["scenario.duration"] = args.duration
     resolved = resolve_config(
-        scenario, args.test, args.controller, args.config or None, flags, args.set or (), names
+        scenario,
+        args.test,
+        args.controller,
+        args.config or None,
+        flags,
+        args.set or (),
+        names,
+        cell=args.cell,
     )
     if resolved.config.scenario.name != PART_SCENARIO:
         for name in ("placement", "units", "skip_unreachable", "skin"):

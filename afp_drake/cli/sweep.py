@@ -15,7 +15,13 @@ from afp_drake.studies.sweep import parse_grid, sweep
 def _run_cli(args: argparse.Namespace) -> int:
 
     resolved = resolve_config(
-        args.scenario, args.test, args.controller, args.config or None, None, args.set or ()
+        args.scenario,
+        args.test,
+        args.controller,
+        args.config or None,
+        None,
+        args.set or (),
+        cell=args.cell,
     )
     grid = parse_grid(args.grid or [])
     if not grid:

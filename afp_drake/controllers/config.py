@@ -195,9 +195,13 @@ class ControllerConfig:
     #: The generalized-momentum disturbance observer (DisturbanceObserver): the joint-side
     #: disturbance torque estimated on the controller's model and the F/T reading, and
     #: cancelled.
-    disturbance_observer: bool = False
+    disturbance_observer: bool = True
     observer_bandwidth: float = 30.0  # rad/s, K_O of every joint (its low-pass)
     observer_gain: float = 1.0  # the share of the estimate cancelled, 0–1
+    #: Task mode: add f_d itself to the force branch's command (u_f = f_d + PI (+ NN)), the
+    #: force that holds the roller at f_d, so that the PI and the force net work on the
+    #: error only (without it the force net's output learns f_d and sits at its bound).
+    force_feedforward: bool = False
     contact_f_on: float = 0.5  # N, contact detected above
     contact_f_off: float = 0.2  # N, contact lost below
     #: samples the force must call for a switch (the F/T reading carries the tool's
@@ -241,6 +245,11 @@ class ControllerConfig:
         g = self.observer_gain
         if not (np.isfinite(g) and 0 <= g <= 1):
             raise AfpInputError(f"controller.observer_gain = {g!r} must be in [0, 1]")
+        if self.force_feedforward and self.selection_mode != "task":
+            raise AfpInputError(
+                "controller.force_feedforward adds f_d along the contact normal: it needs "
+                "controller.selection_mode = 'task'"
+            )
         if self.type not in CONTROLLERS:
             raise AfpInputError(
                 f"controller.type = {self.type!r}; use one of {', '.join(CONTROLLERS)}"

@@ -43,6 +43,10 @@ class DisturbanceObserver(ParameterizedSystem):
         q (n, rad), v (n, rad/s): the encoders.
         tau (n, N·m): the drives' torque command (the mixer's saturated τ).
         wrench_W (6): the F/T sensor's contact wrench [F (N); M (N·m) about S], in W.
+        tau_model (n, N·m, optional): the share of τ that cancels a modelled disturbance
+            (the friction feed-forward): left out of τ, so that r estimates what that
+            model misses (τ_dist + tau_model) and tau_model − r cancels the disturbance
+            once, the model's share unfiltered. Unconnected: zero.
     Output ports (from the state only: no direct feedthrough):
         tau_dist (n, N·m): the estimate r.
         tau_comp (n, N·m): −gain · r, to add to the drives' torque.
@@ -94,6 +98,7 @@ class DisturbanceObserver(ParameterizedSystem):
         self._v = self.DeclareVectorInputPort("v", n)
         self._tau = self.DeclareVectorInputPort("tau", n)
         self._wrench = self.DeclareVectorInputPort("wrench_W", 6)
+        self._tau_model = self.DeclareVectorInputPort("tau_model", n)
         self._declare_parameter("bandwidth", bandwidth)
         self._declare_parameter("gain", gain)
         self._declare_parameter_cache()
@@ -151,6 +156,8 @@ class DisturbanceObserver(ParameterizedSystem):
         q = self._q.Eval(context)
         v = self._v.Eval(context)
         tau = self._tau.Eval(context)
+        if self._tau_model.HasValue(context):
+            tau = tau - self._tau_model.Eval(context)
         r = x[:n]
         if x[4 * n] > 0.5:
             d = self.residual(

@@ -41,6 +41,13 @@ class Phase(IntEnum):
     #: At rest at a course's end, still pressing, while the force set-point ramps down
     #: (the controlled unload before the retract).
     UNLOAD = 6
+    #: At rest on a course's start, the roller touched down on the surface: C's reference
+    #: sinks to the compression while the force set-point ramps up (the controlled landing
+    #: before the feed).
+    LAND = 7
+    #: The touch-down before a landing: the last few mm along the normal onto the course's
+    #: start, force-guarded (contact detection armed, the set-point at the unload force).
+    TOUCHDOWN = 8
 
 
 def quintic(tau: np.ndarray | float):

@@ -30,11 +30,18 @@ TASK_FRAME_SLICES = {
     "R_WT": slice(6, 15),
     "phase": slice(15, 16),
     "course_index": slice(16, 17),
-    # 1.0 while force control may act: on a course and in the unload at its end
+    # 1.0 while force control may act: on a course, in the touch-down and landing at its
+    # start and in the unload at its end
     "force_armed": slice(17, 18),
-    # progress of the unload at a course's end, 0 → 1 (quintic); 0 elsewhere
+    # progress of the unload at a course's end, 0 → 1 (quintic), and of the landing at its
+    # start backwards, 1 → 0 (f_d ramps from unload_force to f_d; 1 in the touch-down
+    # before it); 0 elsewhere
     "unload": slice(18, 19),
 }
+
+
+#: The phases in which force control may act (contact detection armed).
+FORCE_ARMED = (Phase.COURSE, Phase.UNLOAD, Phase.LAND, Phase.TOUCHDOWN)
 
 
 def sample_reference(
@@ -55,9 +62,13 @@ def sample_reference(
         values[6:15, mask] = R.reshape(-1, 9).T
         values[15, mask] = float(seg.phase)
         values[16, mask] = float(seg.course_index)
-        values[17, mask] = 1.0 if seg.phase in (Phase.COURSE, Phase.UNLOAD) else 0.0
+        values[17, mask] = 1.0 if seg.phase in FORCE_ARMED else 0.0
+        if seg.phase == Phase.TOUCHDOWN:  # f_d at the unload force until the landing
+            values[18, mask] = 1.0
         if seg.phase == Phase.UNLOAD and seg.duration > 0:
             values[18, mask] = quintic((clipped[mask] - seg.t0) / seg.duration)[0]
+        if seg.phase == Phase.LAND and seg.duration > 0:  # the unload backwards
+            values[18, mask] = 1.0 - quintic((clipped[mask] - seg.t0) / seg.duration)[0]
     return times, values
 
 
@@ -112,6 +123,12 @@ def desired_task_frame_source(
 
 def on_course(phase: np.ndarray) -> np.ndarray:
     return np.asarray(phase).round().astype(int) == int(Phase.COURSE)
+
+
+def in_landing(phase: np.ndarray) -> np.ndarray:
+    """The touch-down and the landing at a course's start."""
+    k = np.asarray(phase).round().astype(int)
+    return (k == int(Phase.LAND)) | (k == int(Phase.TOUCHDOWN))
 
 
 @njit(cache=True)

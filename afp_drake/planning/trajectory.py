@@ -84,9 +84,18 @@ class TrajectoryConfig:
     #: 5 mm in 0.6 s (~9 mm/s at contact): 1.8 %.
     touchdown_standoff: float = 0.005
     touchdown_time: float = 0.6  # s
-    #: In the paper's set-up (no planned approach), q_d holds at the touch-down stand-off
-    #: this long first (s): the free motion is the response to the initial error.
+    #: In the paper's set-up (no planned approach), q_d holds at `standoff` this long
+    #: first (s), then descends and touches down: the free motion is the response to the
+    #: initial error, and its overshoot (6 mm in Scenario II) stays clear of the part.
     touchdown_hold: float = 2.0
+    #: The landing: the touch-down, force-guarded (contact detection armed, the force
+    #: set-point at controller.unload_force), ends on the surface (C at zero compression)
+    #: at the course's start, then this long at rest there (s), under force control, while C's
+    #: reference sinks to contact_depth and the force set-point ramps from
+    #: controller.unload_force to f_d (the unload backwards); then the feed. The roller
+    #: first touches the part at the course's start, and the course begins at f_d.
+    #: 0: no landing (the touch-down ends at contact_depth, the course begins at once).
+    land_time: float = 0.5
 
     def validate(self) -> None:
         for name in (
@@ -108,7 +117,7 @@ class TrajectoryConfig:
             raise AfpInputError(
                 f"trajectory.contact_depth = {self.contact_depth!r} must be in [0, 0.01) m"
             )
-        for name in ("touchdown_standoff", "touchdown_time", "touchdown_hold"):
+        for name in ("touchdown_standoff", "touchdown_time", "touchdown_hold", "land_time"):
             v = getattr(self, name)
             if not (np.isfinite(v) and 0 <= v <= 10):
                 raise AfpInputError(f"trajectory.{name} = {v!r} must be in [0, 10]")
@@ -183,13 +192,29 @@ def build_reference(
         if c.touchdown_standoff <= 0:
             free(X_pre, X_start, Phase.DESCENT, course_index)
             return
-        X_td = _X_above(X_start, c.touchdown_standoff)
+        X_td = touchdown_start(X_start)
         free(X_pre, X_td, Phase.DESCENT, course_index)
         touch_down(X_td, X_start, course_index)
 
+    def touchdown_start(X_start):
+        """touchdown_standoff above the surface (with a landing) or the compression."""
+        above = c.touchdown_standoff + (c.contact_depth if c.land_time > 0 else 0.0)
+        return _X_above(X_start, above)
+
     def touch_down(X_td, X_start, course_index):
+        """The last touchdown_standoff in touchdown_time, onto the surface, then the
+        landing (land_time) to the compression; without a landing, to the compression."""
         T = max(c.touchdown_time, 1e-3)
-        add(FreeMotionSegment(t, t + T, Phase.DESCENT, course_index, X_a=X_td, X_b=X_start))
+        if c.land_time <= 0:
+            add(FreeMotionSegment(t, t + T, Phase.DESCENT, course_index, X_a=X_td, X_b=X_start))
+            return
+        X_surface = _X_above(X_start, c.contact_depth)
+        add(FreeMotionSegment(t, t + T, Phase.TOUCHDOWN, course_index, X_a=X_td, X_b=X_surface))
+        add(
+            FreeMotionSegment(
+                t, t + c.land_time, Phase.LAND, course_index, X_a=X_surface, X_b=X_start
+            )
+        )
 
     for i, (path, flip) in enumerate(zip(paths, flips, strict=True)):
         p0, n0, t0 = path.at(0.0)
@@ -202,11 +227,13 @@ def build_reference(
                 free(X_WC_start, X_pre, Phase.APPROACH, 0)
                 descend(X_pre, X_start, 0)
             elif c.touchdown_standoff > 0:  # the paper's set-up, landing slowly
-                X_td = _X_above(X_start, c.touchdown_standoff)
+                # q_d waits at the stand-off (the free motion is the response to the
+                # initial error there, its overshoot clear of the part), then descends
+                # and touches down.
                 hold = max(hold_at_start, c.touchdown_hold)
                 if hold > 0:
-                    add(HoldSegment(t, t + hold, Phase.HOLD, 0, X=X_td))
-                touch_down(X_td, X_start, 0)
+                    add(HoldSegment(t, t + hold, Phase.HOLD, 0, X=X_pre))
+                descend(X_pre, X_start, 0)
             elif hold_at_start > 0:
                 add(HoldSegment(t, t + hold_at_start, Phase.HOLD, 0, X=X_start))
         else:

@@ -92,6 +92,11 @@ def add_controller(
         builder.Connect(in_contact, nn_f.GetInputPort("learning_enabled"))
         tau_q, u_f = nn_q.GetOutputPort("u"), nn_f.GetOutputPort("u")
         systems.update(nn_position=nn_q, nn_force=nn_f)
+    if c.force_feedforward:  # u_f + f_d: the PI and NN_f work on the error only
+        total = builder.AddNamedSystem("u_f_feedforward", Adder(2, 1))
+        builder.Connect(u_f, total.get_input_port(0))
+        builder.Connect(f_d.get_output_port(), total.get_input_port(1))
+        u_f = total.get_output_port()
     observer = None
     if c.disturbance_observer:
         observer = _add_observer(builder, cell, refs, sensing["ft_sensor"], c, ts)
@@ -202,6 +207,8 @@ def _add_mixer(
         )
         builder.Connect(v_d, ff.GetInputPort("v_d"))
         feedforward.append(ff.GetOutputPort("tau_ff"))
+        if observer is not None:  # the observer corrects what the friction model misses
+            builder.Connect(ff.GetOutputPort("tau_ff"), observer.GetInputPort("tau_model"))
         systems["friction_feedforward"] = ff
     if observer is not None:
         feedforward.append(observer.GetOutputPort("tau_comp"))

@@ -76,9 +76,51 @@ class RunSignals:
     f_sensor: np.ndarray | None = None  # (n,) N, the F/T sensor's normal force (reported beside)
     #: Seconds after the first contact before `force_peak_n` counts (the landing transient).
     peak_after_s: float = 0.2
+    #: (n,) bool: the reference is in a landing (planning.reference.Phase.LAND, at rest on
+    #: a course's start); None: no landings (older logs).
+    landing: np.ndarray | None = None
 
 
-def _contact_phase(on: np.ndarray, contact: np.ndarray) -> np.ndarray:
+#: The landing's window: its LAND segment and the course's first seconds.
+LANDING_WINDOW_S = 2.0
+#: The landing has settled when the contact force stays within this share of f_d.
+LANDING_BAND = 0.05
+
+
+def landing_metrics(s: RunSignals, own: np.ndarray) -> dict:
+    """The landing of the course whose samples (descent, landing, course, …) are `own`:
+    its peak contact force from the landing's start to LANDING_WINDOW_S into the course,
+    the overshoot above f_d (%, 0 without one) and the settling time from the first
+    contact until the force stays within LANDING_BAND of f_d (NaN: not in the window)."""
+    t = np.asarray(s.t)
+    on = np.asarray(s.on_course, dtype=bool) & own
+    land = np.asarray(s.landing, dtype=bool) if s.landing is not None else np.zeros(len(t), bool)
+    land &= own
+    if not on.any():
+        return {}
+    start = int(np.flatnonzero(land)[0]) if land.any() else int(np.flatnonzero(on)[0])
+    t_feed = t[np.flatnonzero(on)[0]]
+    window = np.zeros(len(t), dtype=bool)
+    window[start:] = True
+    window &= own & (t <= t_feed + LANDING_WINDOW_S) & (land | on)
+    f = np.asarray(s.f_normal)
+    contact = np.asarray(s.in_contact, dtype=bool) & window
+    if not contact.any():
+        return {"landing_peak_n": 0.0, "landing_overshoot_pct": 0.0, "landing_settling_s": np.nan}
+    peak = float(np.max(f[window]))
+    first = int(np.flatnonzero(contact)[0])
+    k = np.flatnonzero(window)
+    k = k[k >= first]
+    return {
+        "landing_peak_n": peak,
+        "landing_overshoot_pct": float(100.0 * max(peak - s.f_desired, 0.0) / s.f_desired),
+        "landing_settling_s": settling_time(
+            t[k], np.abs(f[k] - s.f_desired), LANDING_BAND * s.f_desired
+        ),
+    }
+
+
+def contact_phase(on: np.ndarray, contact: np.ndarray) -> np.ndarray:
     """From the first contact during a course to the end of the courses, on course."""
     phase = np.zeros(len(on), dtype=bool)
     first = np.flatnonzero(on & contact)
@@ -100,7 +142,7 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
     on = np.asarray(s.on_course, dtype=bool)
     contact = np.asarray(s.in_contact, dtype=bool)
     first = np.flatnonzero(on & contact)
-    phase = _contact_phase(on, contact)
+    phase = contact_phase(on, contact)
     err = np.linalg.norm(s.p_contact - s.p_desired, axis=1)
     # Settling is the response to the initial error: measured until the end of the first
     # course (later retracts and transfers leave the path on purpose).
@@ -167,9 +209,12 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
     out["force_peak_n"], out["force_peak_s"] = force_peak(
         s.t, s.f_normal, on, contact, s.peak_after_s
     )
-    # Contact before the first course (an approach that overshoots its stand-off and
-    # touches the part): outside the contact phase, so reported on its own.
-    before = contact & (np.arange(n) < (first[0] if len(first) else n))
+    # Contact before the first landing, or the first course without one (an approach that
+    # overshoots its stand-off and touches the part): outside the contact phase, so
+    # reported on its own.
+    landing = np.asarray(s.landing, dtype=bool) if s.landing is not None else np.zeros(n, bool)
+    starts = np.flatnonzero(on | landing)
+    before = contact & (np.arange(n) < (starts[0] if len(starts) else n))
     out["pre_course_contact_s"] = (
         float(np.count_nonzero(before) * (s.t[1] - s.t[0])) if n > 1 else 0.0
     )
@@ -187,6 +232,13 @@ def summarize(s: RunSignals, settle_fraction: float = 0.02, settle_floor: float 
         )
     if s.course_index is not None:
         out["per_course"] = _per_course(s, err, f_err, phi)
+        first_course = np.asarray(s.course_index).round().astype(int) == (
+            int(np.asarray(s.course_index)[starts[0]].round()) if len(starts) else 0
+        )
+        out |= landing_metrics(s, first_course)
+        rows = [r for r in out["per_course"] if "landing_overshoot_pct" in r]
+        if rows:
+            out["landing_overshoot_max_pct"] = max(r["landing_overshoot_pct"] for r in rows)
     return out
 
 
@@ -221,7 +273,7 @@ def _per_course(s: RunSignals, err, f_err, phi) -> list[dict]:
     # Every planned course, those the run ended before included ("reached": False).
     planned = sorted(set(range(len(s.course_names or []))) | set(index[on].tolist()))
     for k in planned:
-        phase = _contact_phase(on & (index == k), contact)
+        phase = contact_phase(on & (index == k), contact)
         own = index == k  # its descent, course, unload and retract
         name = s.course_names[k] if s.course_names and k < len(s.course_names) else str(k)
         reached = bool((on & own).any())
@@ -244,6 +296,7 @@ def _per_course(s: RunSignals, err, f_err, phi) -> list[dict]:
                 )[0],
                 "phi_rms_deg": float(np.sqrt(np.mean((phi[phase] - 90.0) ** 2))),
                 "contact_losses": count_rising(phase & ~contact),
+                **landing_metrics(s, own),
             }
         )
     return rows

@@ -80,3 +80,50 @@ def preset(
         s.courses = ["T1"]
         s.perturbation.amplitude = TEST_AMPLITUDE_N[int(test)]
     return config
+
+
+#: What a real cell does to the controller, at the robustness study's magnitudes
+#: (`afp-drake robustness`, docs/design.md §2.8, where each is explained): each a set of
+#: dotted fields over the preset.
+REAL_CELL_DISTURBANCES: dict[str, dict[str, object]] = {
+    "ft_noise": {
+        "ft_sensor.noise_force_std": 0.05,
+        "ft_sensor.noise_torque_std": 0.002,
+        "ft_sensor.lowpass_cutoff_hz": 200.0,
+        "ft_sensor.delay_steps": 1,
+    },
+    "ft_bias": {"ft_sensor.bias_force": [0.0, 0.0, 0.2], "ft_sensor.bias_drift": [0.0, 0.0, 0.005]},
+    "part_pose": {
+        "cell.part.pose_error.dp_W": [0.002, -0.002, 0.001],
+        "cell.part.pose_error.drpy_deg": [0.2, -0.2, 0.3],
+    },
+    "payload": {"cell.payload.mass": 0.1, "cell.payload.p_HPcm": [0.02, 0.0, 0.06]},
+    "joint_friction": {
+        "cell.joint_friction.coulomb": [7.1, 5.1, 6.8, 6.9, 2.1, 2.3],
+        "cell.joint_friction.static": [8.52, 6.12, 8.16, 8.28, 2.52, 2.76],
+    },
+    "tow_tension": {
+        "scenario.tow_tension.tension": 4.0,
+        "scenario.tow_tension.amplitude": 1.0,
+        "scenario.tow_tension.frequency": 0.5,
+    },
+}
+
+#: The cells a run can be on (`--cell`): "ideal", the paper's (the preset itself), and
+#: "real": every disturbance of REAL_CELL_DISTURBANCES at once, with commissioning first
+#: (tool load, F/T offsets, part pose by touch and joint friction identified from the
+#: cell's own sensors, docs/commissioning.md).
+CELLS: dict[str, dict[str, object]] = {
+    "ideal": {},
+    "real": {
+        **{k: v for fields in REAL_CELL_DISTURBANCES.values() for k, v in fields.items()},
+        "commission.enabled": True,
+    },
+}
+
+
+def cell_fields(cell: str) -> dict[str, object]:
+    """The dotted fields of a cell of CELLS over the preset; an error naming the valid ones."""
+    if cell not in CELLS:
+        raise AfpInputError(f"--cell {cell!r} is unknown; use one of {', '.join(CELLS)}")
+    return dict(CELLS[cell])

@@ -33,7 +33,7 @@ from afp_drake.sim.config import (
     validate_config,
 )
 from afp_drake.sim.config_io import check_field_types, read_config_mapping
-from afp_drake.sim.presets import preset
+from afp_drake.sim.presets import cell_fields, preset
 
 #: The fields that name the preset, and the flag that sets each.
 LABEL_KEYS = {
@@ -77,6 +77,7 @@ def resolve_config(
     flags: dict[str, object] | None = None,
     sets: list[str] | tuple[str, ...] = (),
     flag_names: dict[str, str] | None = None,
+    cell: str = "ideal",
 ) -> Resolved:
     """The run's configuration by the rule of this module, validated.
 
@@ -87,6 +88,8 @@ def resolve_config(
         sets: "dotted.key=VALUE" strings (VALUE is YAML: 3, 1e-3, [1, 2, 3], pid).
         flag_names: the flag that set a key of `flags` (default: --<last part of the key>),
             e.g. {"cell.part.stl": "--part"}, named in the overrides and the errors.
+        cell: "ideal" or "real" (`sim.presets.CELLS`, the --cell flag): the real cell's
+            fields are set first, as flags, so that the other flags and --set override them.
     """
     data, text, path = {}, "", None
     if config_file:
@@ -130,6 +133,9 @@ def resolve_config(
     config.scenario.name, config.scenario.test = base.scenario.name, base.scenario.test
     config.controller.type = base.controller.type
     sources = {key: str(path) for key in _dotted_keys(data)}
+    for key, value in cell_fields(cell).items():
+        config = with_values(config, {key: value}, f"--cell {cell}")
+        sources[key] = f"--cell {cell}"
     for key, value in (flags or {}).items():
         flag = (flag_names or {}).get(key) or f"--{key.split('.')[-1].replace('_', '-')}"
         config = with_values(config, {key: value}, flag)

@@ -20,12 +20,12 @@ from pydrake.systems.analysis import Simulator
 
 from afp_drake.cell.config import part_stl_path
 from afp_drake.errors import AfpInputError
-from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course
+from afp_drake.planning.task_frame import TASK_FRAME_SLICES, in_landing, on_course
 from afp_drake.sim.commission import commission
 from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
-from afp_drake.sim.metrics import RunSignals, summarize
+from afp_drake.sim.metrics import RunSignals, contact_phase, summarize
 from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
 from afp_drake.sim.resolve import describe_config, dump_with_provenance, field_type, with_values
 from afp_drake.sim.sanity import check_run
@@ -106,6 +106,7 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
         p_contact=log["p_contact_W"],
         p_desired=p_desired,
         on_course=on_course(frame[:, TASK_FRAME_SLICES["phase"]][:, 0]),
+        landing=in_landing(frame[:, TASK_FRAME_SLICES["phase"]][:, 0]),
         in_contact=log["contact_area"][:, 0] > 0.0,  # physical contact, not the detector
         # docs/design.md §2: force metrics from the force the part feels; the F/T reading beside it.
         f_normal=log["contact_normal_force"][:, 0],
@@ -119,13 +120,23 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
         course_names=[seg.path.name for seg in handles.trajectory.reference.course_segments()],
     )
     out = summarize(signals)
+    phase = contact_phase(signals.on_course, signals.in_contact)
     for net in ("nn_position", "nn_force"):  # Theorem 1: the weights stay bounded
         if f"{net}_weight_norm" in log:
             out[f"{net}_weight_norm_max"] = float(np.max(log[f"{net}_weight_norm"]))
+        if f"{net}_tau" in log and phase.any():
+            # Where the net works: the share of the contact phase its output spends within
+            # 10 % of its bound λ, where the bipolar sigmoid's gradient has all but gone.
+            bound = np.asarray(getattr(handles.config.controller, net).output_gain, float)
+            near = np.abs(log[f"{net}_tau"][phase]) >= NEAR_BOUND * bound
+            out[f"{net}_near_bound_pct"] = (100.0 * near.mean(axis=0)).tolist()
     out["log_finite"] = bool(all(np.isfinite(v).all() for v in log.values()))
     out["initial_error_m"] = handles.initial_error_m
     return out
 
+
+#: |τ_nn| ≥ this share of λ counts as at the net's bound (`*_near_bound_pct`).
+NEAR_BOUND = 0.9
 
 NN_FIELDS = (
     "output_gain",

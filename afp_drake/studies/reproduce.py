@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from afp_drake.sim.presets import preset
+from afp_drake.sim.presets import cell_fields, preset
 from afp_drake.sim.resolve import with_values
 from afp_drake.studies.claims import write_claims
 from afp_drake.studies.paper_figures import comparison_figures, rmse_bars
@@ -36,8 +36,12 @@ VARIANTS = {
             "controller.nn_force.learning_rate": [0.5] * 6,
             "controller.nn_force.output_gain": [10.0] * 6,
             "controller.nn_force.error_clip": [2.0] * 6,
+            "controller.disturbance_observer": False,
         },
     ),
+    # The paper's blocks alone (no disturbance observer, docs/design.md §3.13), the rest as
+    # pid-nn: what the observer adds.
+    "pid-nn-no-observer": ("pid-nn", {"controller.disturbance_observer": False}),
     # Scenario I with the paper's start: q_d on the course from t = 0 (no touch-down from a
     # stand-off), first course only (its settling is the claim).
     "pid-nn-paper-start": (
@@ -58,16 +62,20 @@ RUNS = tuple(
     + [("I", 1, ctrl) for ctrl in ("pid", "pid-nn")]
     + [("I", 1, "pid-nn-paper-start")]
     + [("II", 1, "pid-nn-paper-literal"), ("II", 3, "pid-nn-lyapunov")]
+    + [("II", 3, "pid-nn-no-observer")]
 )
 
 
-def run_config(scenario: str, test: int, controller: str):
-    """The configuration of one reproduce run: a preset, or a VARIANTS entry over one."""
+def run_config(scenario: str, test: int, controller: str, cell: str = "ideal"):
+    """The configuration of one reproduce run: a preset, or a VARIANTS entry over one, on
+    the cell `cell` (sim.presets.CELLS)."""
+    config = preset(
+        scenario, test, VARIANTS[controller][0] if controller in VARIANTS else controller
+    )
+    config = with_values(config, cell_fields(cell), f"--cell {cell}")
     if controller not in VARIANTS:
-        return preset(scenario, test, controller)
-
-    base, changes = VARIANTS[controller]
-    return with_values(preset(scenario, test, base), changes, f"reproduce {controller}")
+        return config
+    return with_values(config, VARIANTS[controller][1], f"reproduce {controller}")
 
 
 def run_name(scenario: str, test: int, controller: str) -> str:
@@ -78,11 +86,11 @@ def run_name(scenario: str, test: int, controller: str) -> str:
     )
 
 
-def make_points(duration: float = 0.0) -> list[RunPoint]:
+def make_points(duration: float = 0.0, cell: str = "ideal") -> list[RunPoint]:
     """One point per run of RUNS, its folder named after it (`run_name`)."""
     points = []
     for scenario, test, controller in RUNS:
-        config = run_config(scenario, test, controller)
+        config = run_config(scenario, test, controller, cell)
         if duration:
             config.scenario.duration = duration
         name = run_name(scenario, test, controller)
@@ -91,14 +99,18 @@ def make_points(duration: float = 0.0) -> list[RunPoint]:
 
 
 def reproduce(
-    out_dir: str | Path, jobs: int = 1, duration: float = 0.0, scheduler: str | None = None
+    out_dir: str | Path,
+    jobs: int = 1,
+    duration: float = 0.0,
+    scheduler: str | None = None,
+    cell: str = "ideal",
 ) -> list[dict]:
     """Runs RUNS (in `jobs` local processes, or on the Dask `scheduler`) into out_dir/runs/
     and writes the tables, the claims and the paper's figures. Returns one row (the run's
     summary) per run."""
     check_workers(jobs, "--jobs")
     out = Path(out_dir)
-    points = make_points(duration)
+    points = make_points(duration, cell)
     where = f"on {scheduler}" if scheduler else f"with {jobs} process(es)"
     print(f"reproduce: {len(points)} runs {where}", file=sys.stderr)
     with make_executor(jobs, scheduler, kind="local") as executor:
@@ -129,7 +141,8 @@ COLUMNS = (
     ("force_mean_n", "mean contact force (N)", 1.0),
     ("force_peak_n", "peak contact force (N)", 1.0),
     ("force_overshoot_pct", "overshoot max(f − f_d) (% f_d)", 1.0),
-    ("pre_course_peak_n", "peak force before the course (N)", 1.0),
+    ("pre_course_peak_n", "peak force before the landing (N)", 1.0),
+    ("landing_overshoot_max_pct", "landing overshoot, largest (% f_d)", 1.0),
     ("sensor_force_rmse_pct", "F/T force RMSE (% f_d)", 1.0),
     ("phi_rms_deg", "φ deviation from 90°, RMS (°)", 1.0),
     ("settling_time_s", "settling (s)", 1.0),

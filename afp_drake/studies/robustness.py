@@ -29,6 +29,7 @@ import numpy as np
 
 from afp_drake.controllers.config import CONTROLLERS
 from afp_drake.errors import AfpInputError
+from afp_drake.sim.presets import REAL_CELL_DISTURBANCES
 from afp_drake.sim.resolve import preset_label, resolve_config, with_values
 from afp_drake.studies.runner import check_workers, make_executor, make_point, run_points
 
@@ -39,17 +40,12 @@ CASES: dict[str, tuple[str, dict]] = {
     "ft_noise": (
         "F/T sensor: white noise σ 0.05 N / 0.002 N·m, 200 Hz low-pass, 1 ms delay (an "
         "Axia80-class sensor on EtherCAT at 1 kHz: its noise and its driver's filter)",
-        {
-            "ft_sensor.noise_force_std": 0.05,
-            "ft_sensor.noise_torque_std": 0.002,
-            "ft_sensor.lowpass_cutoff_hz": 200.0,
-            "ft_sensor.delay_steps": 1,
-        },
+        REAL_CELL_DISTURBANCES["ft_noise"],
     ),
     "ft_bias": (
         "F/T sensor bias: 0.2 N along the tool axis left after taring, drifting 0.005 N/s "
         "(warm-up drift of a strain-gauge sensor, 0.15 N over the pass)",
-        {"ft_sensor.bias_force": [0.0, 0.0, 0.2], "ft_sensor.bias_drift": [0.0, 0.0, 0.005]},
+        REAL_CELL_DISTURBANCES["ft_bias"],
     ),
     "roller_soft": (
         "roller: modulus 1 MPa instead of 2 MPa (a softer or warm elastomer, ~40 Shore A "
@@ -64,23 +60,17 @@ CASES: dict[str, tuple[str, dict]] = {
     "part_pose": (
         "part off its nominal pose by (2, −2, 1) mm and (0.2, −0.2, 0.3)° (fixturing and "
         "registration error of a mould in a cell without part localisation)",
-        {
-            "cell.part.pose_error.dp_W": [0.002, -0.002, 0.001],
-            "cell.part.pose_error.drpy_deg": [0.2, -0.2, 0.3],
-        },
+        REAL_CELL_DISTURBANCES["part_pose"],
     ),
     "payload": (
         "payload: 0.1 kg the model does not know, 20 mm off the tool axis (cables and tow in "
         "the head: 10 % of the 1 kg tool)",
-        {"cell.payload.mass": 0.1, "cell.payload.p_HPcm": [0.02, 0.0, 0.06]},
+        REAL_CELL_DISTURBANCES["payload"],
     ),
     "joint_friction": (
         "joint friction: the LWA 4P's identified Coulomb friction 7.1/5.1/6.8/6.9/2.1/2.3 N·m "
         "(joint side), breakaway 1.2× that, Stribeck velocity 0.05 rad/s",
-        {
-            "cell.joint_friction.coulomb": [7.1, 5.1, 6.8, 6.9, 2.1, 2.3],
-            "cell.joint_friction.static": [8.52, 6.12, 8.16, 8.28, 2.52, 2.76],
-        },
+        REAL_CELL_DISTURBANCES["joint_friction"],
     ),
     "joint_damping": (
         "joint damping 1.5× the identified 15.7/13.9/17.9/13.6/4.5/4.7 N·m·s/rad (a cold "
@@ -90,11 +80,7 @@ CASES: dict[str, tuple[str, dict]] = {
     "tow_tension": (
         "tow tension 4 N ± 1 N at 0.5 Hz on the head along the course, backwards (a "
         "tensioner's ~1 lbf and a spool's eccentricity)",
-        {
-            "scenario.tow_tension.tension": 4.0,
-            "scenario.tow_tension.amplitude": 1.0,
-            "scenario.tow_tension.frequency": 0.5,
-        },
+        REAL_CELL_DISTURBANCES["tow_tension"],
     ),
     "feed_fast": (
         "feed 15 mm/s instead of 10 mm/s (+50 %, the head run faster than the preset)",
@@ -169,7 +155,7 @@ def parse_cases(text: str | None) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def make_points(scenario, test, controllers, cases, sets=(), duration=None):
+def make_points(scenario, test, controllers, cases, sets=(), duration=None, cell="ideal"):
     """One sweep point per case and controller: the preset (with --set and --duration),
     then the case's fields."""
 
@@ -180,7 +166,7 @@ def make_points(scenario, test, controllers, cases, sets=(), duration=None):
         flags["scenario.duration"] = float(duration)
     points = []
     for controller in controllers:
-        base = resolve_config(scenario, test, controller, None, flags, sets).config
+        base = resolve_config(scenario, test, controller, None, flags, sets, cell=cell).config
         for case in cases:
             config = with_values(base, CASES[case][1], f"case {case}")
             values = {"case": case, "controller": controller}
@@ -212,7 +198,13 @@ def table_rows(points, summaries) -> list[dict]:
             if has_ratio:
                 a, b = _number(s.get(key)), _number(ref.get(key))
                 row[f"{key}_ratio"] = a / b if b and math.isfinite(a) and math.isfinite(b) else ""
-        for key in ("force_mean_n", "sensor_force_mean_n", "pre_course_peak_n", "first_contact_s"):
+        for key in (
+            "force_mean_n",
+            "sensor_force_mean_n",
+            "pre_course_peak_n",
+            "landing_overshoot_max_pct",
+            "first_contact_s",
+        ):
             row[key] = s.get(key, "")
         row["wall_time_s"] = s.get("wall_time_s", "")
         rows.append(row)
@@ -344,12 +336,14 @@ def robustness(
     scheduler: str | None = None,
     progress: bool = True,
     allow_empty: bool = False,
+    cell: str = "ideal",
 ) -> RobustnessResult:
-    """Runs the study and writes robustness.csv, robustness.md and robustness.png."""
+    """Runs the study and writes robustness.csv, robustness.md and robustness.png; `cell`
+    "real" runs every case on the real cell (sim.presets.CELLS)."""
 
     check_workers(workers)
     cases = list(cases) if cases else list(CASES)
-    points = make_points(scenario, test, list(controllers), cases, sets, duration)
+    points = make_points(scenario, test, list(controllers), cases, sets, duration, cell)
     out = Path(out)
     t0 = time.perf_counter()
     with make_executor(workers, scheduler) as executor:

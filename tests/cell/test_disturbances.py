@@ -223,10 +223,11 @@ def test_tow_tension_shows_in_the_ft_reading_beyond_the_contact_force():
     t_W = nominal.log["task_frame"][k][:, [6, 9, 12]]
     with_tow = np.sum(run.log["contact_force_W"][k] * t_W, axis=1).mean()
     without = np.sum(nominal.log["contact_force_W"][k] * t_W, axis=1).mean()
-    f_n = run.log["contact_normal_force"][k, 0].mean()
     mu = run.handles.config.cell.roller.mu_dynamic
-    assert with_tow == pytest.approx(-mu * f_n, abs=0.3)
-    assert with_tow == pytest.approx(without, abs=0.3)
+    # each run's own sliding friction, −μ·f_n (the two runs press a little differently)
+    for log, tangential in ((run.log, with_tow), (nominal.log, without)):
+        f_n = log["contact_normal_force"][k, 0].mean()
+        assert tangential == pytest.approx(-mu * f_n, abs=0.3)
 
 
 # --- payload --------------------------------------------------------------------------

@@ -22,7 +22,7 @@ BANDWIDTH = 50.0  # rad/s
 T_S = 1e-3
 
 
-def _bench(tau_dist, wrench_W=None, measured=True, damping_factor=1.0):
+def _bench(tau_dist, wrench_W=None, measured=True, damping_factor=1.0, tau_model=None):
     """The arm under gravity compensation with a constant joint torque tau_dist and an
     optional wrench wrench_W on the tool at S (force, moment about S, in W); the
     observer reads wrench_W when `measured`, zero otherwise."""
@@ -44,6 +44,9 @@ def _bench(tau_dist, wrench_W=None, measured=True, damping_factor=1.0):
     builder.Connect(plant.get_state_output_port(), state.get_input_port())
     builder.Connect(state.get_output_port(0), observer.GetInputPort("q"))
     builder.Connect(state.get_output_port(1), observer.GetInputPort("v"))
+    if tau_model is not None:
+        model_source = builder.AddSystem(ConstantVectorSource(np.asarray(tau_model, float)))
+        builder.Connect(model_source.get_output_port(), observer.GetInputPort("tau_model"))
     w = np.zeros(6) if wrench_W is None else np.asarray(wrench_W, float)
     reading = builder.AddSystem(ConstantVectorSource(w if measured else np.zeros(6)))
     builder.Connect(reading.get_output_port(), observer.GetInputPort("wrench_W"))
@@ -90,6 +93,14 @@ def test_a_constant_joint_torque_is_estimated_as_the_sampled_low_pass_says():
     np.testing.assert_allclose(
         observer.GetOutputPort("tau_comp").Eval(context), -0.5 * r, rtol=1e-12
     )
+
+
+def test_with_a_model_of_the_disturbance_it_estimates_what_the_model_misses():
+    tau_dist = np.array([0.0, 2.0, 0.0, -1.0, 1.5, 0.0])
+    tau_model = np.array([0.0, -1.5, 0.0, 1.0, -1.5, 0.5])  # the feed-forward's share
+    simulator, _, _, observer = _bench(tau_dist, tau_model=tau_model)
+    r = _estimate(simulator, observer, 0.3)
+    np.testing.assert_allclose(r, tau_dist + tau_model, atol=1e-5)
 
 
 def test_the_contact_wrench_the_sensor_reads_is_left_to_the_force_loop():

@@ -1,5 +1,7 @@
 """Desired trajectories: IK along courses with the tool normal to the surface."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -251,34 +253,67 @@ def test_each_course_ends_with_an_unload_before_the_retract():
     in_unload = (times > unload.t0) & (times < unload.t1)
     assert (armed[in_unload] == 1.0).all() and (armed[times > unload.t1 + 1e-3] == 0.0).all()
     assert (np.diff(progress[in_unload]) >= 0).all() and progress[in_unload].max() > 0.99
-    assert (progress[times < unload.t0] == 0.0).all()
+    course = ref.segments[k - 1]
+    assert (progress[(times > course.t0) & (times < unload.t0)] == 0.0).all()
     none = build_reference([path], [False], TrajectoryConfig(unload_time=0.0))
     assert Phase.UNLOAD not in [s.phase for s in none.segments]
 
 
 def test_every_landing_ends_with_a_slow_touch_down():
+    from afp_drake.planning.task_frame import TASK_FRAME_SLICES, sample_reference
+
     path = CoursePath(
         np.c_[np.linspace(0, 0.05, 20), np.zeros(20), np.zeros(20)],
         np.tile([0.0, 0.0, 1.0], (20, 1)),
         "flat",
     )
-    config = TrajectoryConfig(touchdown_standoff=0.005, touchdown_time=0.6, touchdown_hold=2.0)
-    # The paper's set-up: q_d waits at the stand-off above the course start, then touches down.
+    config = TrajectoryConfig(
+        touchdown_standoff=0.005,
+        touchdown_time=0.6,
+        touchdown_hold=2.0,
+        contact_depth=0.0007,
+        land_time=0.5,
+    )
+    # The paper's set-up: q_d waits at the stand-off above the course start, descends,
+    # touches down onto the surface and lands (sinks to the compression) at rest.
     ref = build_reference([path], [False], config)
-    hold, touch, course = ref.segments[:3]
+    hold, descent, touch, land, course = ref.segments[:5]
     assert hold.phase == Phase.HOLD and hold.duration == pytest.approx(2.0)
-    assert touch.phase == Phase.DESCENT and touch.duration == pytest.approx(0.6)
+    assert_allclose(hold.pose(0.0).translation(), [0.0, 0.0, config.standoff - 0.0007])
+    assert descent.phase == Phase.DESCENT
+    assert touch.phase == Phase.TOUCHDOWN and touch.duration == pytest.approx(0.6)
+    assert land.phase == Phase.LAND and land.duration == pytest.approx(0.5)
     assert course.phase == Phase.COURSE
     drop = touch.pose(touch.t0).translation() - touch.pose(touch.t1).translation()
     assert_allclose(drop, [0.0, 0.0, 0.005], atol=1e-12)
+    assert_allclose(touch.pose(touch.t1).translation(), [0.0, 0.0, 0.0], atol=1e-12)  # surface
+    sink = land.pose(land.t0).translation() - land.pose(land.t1).translation()
+    assert_allclose(sink, [0.0, 0.0, 0.0007], atol=1e-12)
+    assert_allclose(land.pose(land.t1).translation(), course.pose(course.t0).translation())
+    # Force-guarded: armed from the touch-down on, f_d at the unload force, then ramping up.
+    times, values = sample_reference(ref)
+    armed = values[TASK_FRAME_SLICES["force_armed"]][0]
+    unload = values[TASK_FRAME_SLICES["unload"]][0]
+    in_touch = (times > touch.t0) & (times < touch.t1)
+    in_land = (times > land.t0) & (times < land.t1)
+    assert (armed[times < touch.t0 - 1e-3] == 0.0).all()
+    assert (armed[in_touch | in_land] == 1.0).all()
+    assert (unload[in_touch] == 1.0).all()
+    assert (np.diff(unload[in_land]) <= 0).all() and unload[in_land].min() < 0.01
     # A planned approach and each transfer: the last 5 mm of the descent in 0.6 s too.
     start = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, 0.1])
     ref = build_reference([path, path.reversed()], [False, False], config, start)
     for k, seg in enumerate(ref.segments):
         if seg.phase == Phase.COURSE:
-            touch = ref.segments[k - 1]
-            assert touch.phase == Phase.DESCENT and touch.duration == pytest.approx(0.6)
+            touch, land = ref.segments[k - 2 : k]
+            assert touch.phase == Phase.TOUCHDOWN and touch.duration == pytest.approx(0.6)
+            assert land.phase == Phase.LAND
             drop = touch.pose(touch.t0).translation() - touch.pose(touch.t1).translation()
             assert np.linalg.norm(drop) == pytest.approx(0.005)
+    # Without a landing: the touch-down ends at the compression, unguarded.
+    ref = build_reference([path], [False], dataclasses.replace(config, land_time=0.0))
+    touch, course = ref.segments[2:4]
+    assert touch.phase == Phase.DESCENT and course.phase == Phase.COURSE
+    assert_allclose(touch.pose(touch.t1).translation(), course.pose(course.t0).translation())
     with pytest.raises(AfpInputError, match="touchdown_standoff"):
         TrajectoryConfig(touchdown_standoff=0.03).validate()

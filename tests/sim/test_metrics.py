@@ -128,3 +128,54 @@ def test_sensor_force_is_reported_beside_the_contact_force():
     assert out["sensor_force_mean_n"] == pytest.approx(11.0)
     assert out["force_mean_n"] == pytest.approx(10.5)
     assert out["force_peak_n"] == pytest.approx(10.5)
+
+
+def _landed(overshoot_n: float, tau: float = 0.05):
+    """Landing (touch-down + press) 0.1–0.3 s, the course from 0.3 s; the roller touches at
+    0.15 s, the force rises to f_d = 10 N through a peak of 10 + overshoot_n at 0.35 s and
+    settles as exp(−(t − 0.35)/tau); an earlier touch at 0.05 s (1.5 N) before the landing."""
+    dt = 1e-3
+    t = np.arange(3000) * dt
+    on = t >= 0.3
+    landing = (t >= 0.1) & (t < 0.3)
+    early = (t >= 0.05) & (t < 0.06)
+    touching = t >= 0.15
+    f = np.where(touching, 10.0 * np.clip((t - 0.15) / 0.2, 0.0, 1.0), 0.0)
+    f = f + np.where(t >= 0.35, overshoot_n * np.exp(-(t - 0.35) / tau), 0.0)
+    f = np.where(early, 1.5, f)
+    n = len(t)
+    return RunSignals(
+        t=t,
+        p_contact=np.zeros((n, 3)),
+        p_desired=np.zeros((n, 3)),
+        on_course=on,
+        in_contact=touching | early,
+        f_normal=f,
+        f_desired=10.0,
+        tool_axis=np.tile([0.0, 0.0, -1.0], (n, 1)),
+        normal=np.tile([0.0, 0.0, 1.0], (n, 1)),
+        saturated=np.zeros(n),
+        nn_diverged=np.zeros(n, dtype=bool),
+        course_index=np.zeros(n),
+        course_names=["T1"],
+        landing=landing,
+    )
+
+
+def test_the_landing_reports_its_overshoot_and_settling_and_the_touch_before_it():
+    out = summarize(_landed(overshoot_n=2.0))
+    # the 1.5 N touch at 0.05 s is before the landing; the landing's own contact is not
+    assert out["pre_course_peak_n"] == pytest.approx(1.5)
+    assert out["pre_course_contact_s"] == pytest.approx(0.010, abs=1.5e-3)
+    assert out["landing_peak_n"] == pytest.approx(12.0, abs=1e-9)
+    assert out["landing_overshoot_pct"] == pytest.approx(20.0, abs=1e-7)
+    assert out["landing_overshoot_max_pct"] == pytest.approx(20.0, abs=1e-7)
+    # within 5 % (0.5 N) once 2 exp(−x/0.05) ≤ 0.5: x = 0.05 ln 4 = 69 ms after 0.35 s;
+    # below it on the rise until 0.15 + 0.2·9.5/10 = 0.34 s: settled from 0.35 + 0.069 s
+    assert out["landing_settling_s"] == pytest.approx(0.35 + 0.05 * np.log(4) - 0.15, abs=2e-3)
+    row = out["per_course"][0]
+    assert row["landing_overshoot_pct"] == pytest.approx(20.0, abs=1e-7)
+    # no overshoot: 0, settled when the rise enters the band
+    flat = summarize(_landed(overshoot_n=0.0))
+    assert flat["landing_overshoot_pct"] == 0.0
+    assert flat["landing_settling_s"] == pytest.approx(0.19, abs=2e-3)

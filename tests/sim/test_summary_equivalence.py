@@ -12,10 +12,12 @@ is still far below what a change of behaviour does (a gain changed by 0.1 % move
 RMSE by more than 1e-3 relative). Comparisons of two code paths in one process (a kernel
 against its numpy reference, tests/controllers/test_kernels.py) stay exact to 1e-12.
 
-The reference, tests/sim/data/summary_s2t3_5s.json, was written by the code before those
-changes (commit 1dee1f0) with
+The reference, tests/sim/data/summary_s2t3_5s.json, was first written by the code before
+those changes (commit 1dee1f0) and written again when the behaviour changed by design
+(issue 25: the force-guarded landing and the disturbance observer), on the AVX2 path, with
 
-    python tests/sim/test_summary_equivalence.py --write
+    NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" \
+        python tests/sim/test_summary_equivalence.py --write
 
 It holds the summary of Scenario II Test 3 PID+NN over 5 s and, per logged signal, its
 column means and maxima of |value| over the run and its rows every 250 ms. Timing fields
@@ -176,7 +178,9 @@ if __name__ == "__main__":
     parser.add_argument("--write", action="store_true", help="(re)write the reference file")
     args = parser.parse_args()
     print_only = not args.write
-    data = _jsonable(fingerprint(run_reference_case()))
+    data = fingerprint(run_reference_case())
+    data["summary"] = _as_before(data["summary"])
+    data = _jsonable(data)
     text = json.dumps(data, separators=(",", ":")) + "\n"
     if print_only:
         print(json.dumps(data["summary"], indent=1))

@@ -15,12 +15,12 @@ from afp_drake.studies.paper_figures import rmse_bars
 @pytest.fixture(scope="module")
 def short_reproduce(tmp_path_factory, monkeypatch_module):
     out = tmp_path_factory.mktemp("reproduce")
-    # Scenario II only, 3.2 s each: the approach and 0.6 s on the course (the full set is
-    # make reproduce).
+    # Scenario II only, 4.3 s each: the approach, the landing and 0.6 s on the course (the
+    # full set is make reproduce).
     monkeypatch_module.setattr(
         reproduce_module, "RUNS", tuple(("II", t, c) for t in (1, 3) for c in ("pid", "pid-nn"))
     )
-    return out, reproduce_module.reproduce(out, jobs=2, duration=3.2)
+    return out, reproduce_module.reproduce(out, jobs=2, duration=4.3)
 
 
 @pytest.fixture(scope="module")
