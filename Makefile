@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow lint format bench reproduce robustness notebook mutate constraints clean
+.PHONY: demo test test-slow lint format bench reproduce reproduce-real robustness window notebook mutate constraints clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -48,10 +48,22 @@ notebook: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/afp-drake reproduce --out results/reproduce --jobs 2
 
-# The robustness study (docs/results.md "Robustness"): 11 cases x 4 controllers, 10 s each, on Dask (~24 min).
+# The robustness study (docs/results.md "Robustness"): 15 cases x 4 controllers, 10 s each, on Dask (~10 min).
 robustness: $(STAMP)
 	$(BIN)/afp-drake robustness --scenario II --test 3 \
 		--controllers pid,pid-tuned,pid-nn,pid-nn-lyapunov --out results/robustness --workers 2
+
+# The paper's experiments on the real cell (docs/results.md "The real cell", ~25 min).
+reproduce-real: $(STAMP)
+	$(BIN)/afp-drake reproduce --cell real --out results/reproduce-real --jobs 2
+
+# The process window (docs/results.md "The process window"): feed 10-100 mm/s x f_d 10-50 N,
+# one pass each, PID+NN and the tuned PID, on the ideal and the real cell (~35 min).
+window: $(STAMP)
+	for cell in ideal real; do for c in pid-nn pid-tuned; do \
+		$(BIN)/afp-drake sweep --scenario II --test 3 --controller $$c --cell $$cell \
+			--grid trajectory.feed_rate=0.01,0.025,0.05,0.1 --grid controller.f_d=10,25,50 \
+			--out results/window-$$cell-$$c || exit 1; done; done
 
 # Refresh constraints.txt (the tested versions make and CI install): a fresh venv with the
 # newest releases pyproject.toml admits, frozen. Run `make test` on the result before committing.

@@ -48,6 +48,18 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> float:
     return float(t[outside[-1] + 1] - t[0])
 
 
+#: |τ_nn| ≥ this share of λ counts as at the net's bound (`*_near_bound_pct`, nn.png).
+NEAR_BOUND = 0.9
+
+
+def near_bound_pct(tau_nn: np.ndarray, bound, phase: np.ndarray, share: float = NEAR_BOUND) -> list:
+    """Per channel, the % of the `phase` samples where a net's output |τ_nn| (rows of
+    samples) is at least `share` of its bound λ (where the bipolar sigmoid's gradient has
+    all but gone)."""
+    near = np.abs(np.asarray(tau_nn)[phase]) >= share * np.asarray(bound, dtype=float)
+    return (100.0 * near.mean(axis=0)).tolist()
+
+
 def count_rising(flags: np.ndarray) -> int:
     """Number of False→True transitions."""
     f = np.asarray(flags, dtype=bool)

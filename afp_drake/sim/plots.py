@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, on_course  # noqa: E402
-from afp_drake.sim.metrics import deviation_angle_deg  # noqa: E402
+from afp_drake.sim.metrics import NEAR_BOUND, deviation_angle_deg  # noqa: E402
 
 AXES = ("x", "y", "z")
 #: The contact phase's shading on every time axis.
@@ -237,8 +237,14 @@ def _figure_nn(d: _RunSignals, log: dict, handles, out: Path) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
     axes[0, 0].plot(d.t, log["nn_position_weight_norm"])
     axes[0, 0].set_ylabel("‖w‖ position nets")
-    lines = axes[1, 0].plot(d.t, log["nn_position_tau"])
-    axes[1, 0].set_ylabel("τ_nn,q (N·m)")
+    c = handles.config.controller
+    bound_q = np.asarray(c.nn_position.output_gain, dtype=float)
+    lines = axes[1, 0].plot(d.t, log["nn_position_tau"] / bound_q)
+    axes[1, 0].set_ylabel("τ_nn,q / λ")
+    for a in (axes[1, 0], axes[1, 1]):  # where the sigmoid's gradient has all but gone
+        for level in (-NEAR_BOUND, NEAR_BOUND):
+            a.axhline(level, color="0.4", lw=0.8, ls="--")
+        a.set_ylim(-1.05, 1.05)
     fig.legend(
         lines,
         [f"J{j + 1}" for j in range(len(lines))],
@@ -250,11 +256,15 @@ def _figure_nn(d: _RunSignals, log: dict, handles, out: Path) -> None:
     )
     axes[0, 1].plot(d.t, log["nn_force_weight_norm"])
     axes[0, 1].set_ylabel("‖w‖ force net")
-    axes[1, 1].plot(d.t, log["nn_force_tau"])
-    axes[1, 1].set_ylabel("τ_nn,f (N)")
+    bound_f = np.asarray(c.nn_force.output_gain, dtype=float)
+    axes[1, 1].plot(d.t, log["nn_force_tau"] / bound_f)
+    axes[1, 1].set_ylabel("τ_nn,f / λ")
     for a in axes[-1]:
         a.set_xlabel("time (s)")
-    fig.suptitle(f"NN compensators: weight norms and outputs, {d.label}")
+    fig.suptitle(
+        f"NN compensators: weight norms and outputs over their bound λ (dashed: ±{NEAR_BOUND:g}), "
+        f"{d.label}"
+    )
     save_figure(fig, out / "nn.png")
 
 

@@ -25,7 +25,13 @@ from afp_drake.sim.commission import commission
 from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
-from afp_drake.sim.metrics import RunSignals, contact_phase, summarize
+from afp_drake.sim.metrics import (
+    NEAR_BOUND,
+    RunSignals,
+    contact_phase,
+    near_bound_pct,
+    summarize,
+)
 from afp_drake.sim.outputs import Progress, portable_config, start_meshcat, write_run_folder
 from afp_drake.sim.resolve import describe_config, dump_with_provenance, field_type, with_values
 from afp_drake.sim.sanity import check_run
@@ -127,16 +133,14 @@ def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
         if f"{net}_tau" in log and phase.any():
             # Where the net works: the share of the contact phase its output spends within
             # 10 % of its bound λ, where the bipolar sigmoid's gradient has all but gone.
-            bound = np.asarray(getattr(handles.config.controller, net).output_gain, float)
-            near = np.abs(log[f"{net}_tau"][phase]) >= NEAR_BOUND * bound
-            out[f"{net}_near_bound_pct"] = (100.0 * near.mean(axis=0)).tolist()
+            bound = getattr(handles.config.controller, net).output_gain
+            out[f"{net}_near_bound_pct"] = near_bound_pct(
+                log[f"{net}_tau"], bound, phase, NEAR_BOUND
+            )
     out["log_finite"] = bool(all(np.isfinite(v).all() for v in log.values()))
     out["initial_error_m"] = handles.initial_error_m
     return out
 
-
-#: |τ_nn| ≥ this share of λ counts as at the net's bound (`*_near_bound_pct`).
-NEAR_BOUND = 0.9
 
 NN_FIELDS = (
     "output_gain",

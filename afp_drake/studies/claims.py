@@ -45,7 +45,10 @@ NEAR_90_DEG = 1.0  # φ "remaining around π/2": RMS deviation within 1°
 
 def _settling_rows(t: ClaimTable, where: str) -> None:
     for controller, start in (
-        ("pid-nn", "our start: q_d holds 5 mm above the course, then a 0.6 s touch-down"),
+        (
+            "pid-nn",
+            "our start: q_d holds 20 mm above the course, descends, touches down and lands",
+        ),
         ("pid-nn-paper-start", "the paper's start: q_d on the course from t = 0 (T1 only)"),
     ):
         r = find_run(t.runs, "I", 1, controller)
@@ -108,7 +111,7 @@ def _scenario_one(t: ClaimTable) -> None:
                 f"{a} {fmt(o, 3)}" for a, o in zip("xyz", over, strict=True) if math.isfinite(o)
             )
             + (
-                "; q_d first goes to the touch-down stand-off (5 mm along the normal) "
+                "; q_d first goes to the stand-off (20 mm along the normal) "
                 "from a start 4.4 mm above along z"
                 if run is r
                 else ""

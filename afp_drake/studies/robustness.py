@@ -100,9 +100,10 @@ for _name in COMMISSIONED:
         {**_fields, "commission.enabled": True},
     )
 
-#: Simulated seconds of each run of the standard study: the approach (first contact at
-#: 2.6 s) and the course's first 7.4 s, 28 % of Test 3's 29 s pass: the 44 runs fit in
-#: 30 min with 2 workers on this 2-core machine (docs/results.md). `--duration 0` runs whole passes.
+#: Simulated seconds of each run of the standard study: the approach, the landing (the
+#: course from 3.7 s) and the course's first 6.3 s, 24 % of Test 3's 29 s pass; the 60 runs
+#: fit in 10 min with 2 workers on this 2-core machine (docs/results.md). `--duration 0`
+#: runs whole passes.
 STUDY_DURATION_S = 10.0
 #: The controllers of the study by default.
 DEFAULT_CONTROLLERS = ("pid", "pid-tuned", "pid-nn", "pid-nn-lyapunov")

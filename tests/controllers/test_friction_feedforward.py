@@ -193,3 +193,28 @@ def test_on_a_single_joint_it_cancels_the_friction_it_models():
     # measured: 3.25, 14.6 and 3.06 mm
     assert rough > 3.0 * ideal  # the friction costs the tracking
     assert compensated < 1.2 * ideal, (ideal, rough, compensated)
+
+
+def test_the_force_feedforward_adds_f_d_to_the_force_branch():
+    from afp_drake.sim.diagram import build_afp_diagram
+    from afp_drake.sim.resolve import resolve_config, with_values
+
+    base = resolve_config("II", 3, "pid-nn", None, {}, ()).config
+    diagram, handles = build_afp_diagram(
+        with_values(base, {"controller.force_feedforward": True}, "test")
+    )
+    context = diagram.CreateDefaultContext()
+    total = diagram.GetSubsystemByName("u_f_feedforward")
+    nn_f = handles.systems["nn_force"]
+    f_d = handles.systems["f_d"]
+    u = nn_f.GetOutputPort("u").Eval(nn_f.GetMyContextFromRoot(context))
+    f = f_d.get_output_port().Eval(f_d.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(
+        total.get_output_port().Eval(total.GetMyContextFromRoot(context)), u + f, rtol=1e-12
+    )
+    assert f[0] == base.controller.f_d
+    joint = with_values(
+        base, {"controller.selection_mode": "joint", "controller.force_feedforward": True}, "t"
+    )
+    with pytest.raises(AfpInputError, match="force_feedforward adds f_d along the contact"):
+        joint.controller.validate()

@@ -179,3 +179,12 @@ def test_the_landing_reports_its_overshoot_and_settling_and_the_touch_before_it(
     flat = summarize(_landed(overshoot_n=0.0))
     assert flat["landing_overshoot_pct"] == 0.0
     assert flat["landing_settling_s"] == pytest.approx(0.19, abs=2e-3)
+
+
+def test_near_bound_is_the_share_of_the_phase_within_ten_percent_of_lambda():
+    from afp_drake.sim.metrics import near_bound_pct
+
+    tau = np.c_[[9.5, -9.2, 5.0, 0.0], [1.0, 4.6, -4.5, 4.4]]  # λ 10 and 5
+    phase = np.array([True, True, True, False])
+    assert near_bound_pct(tau, [10.0, 5.0], phase) == pytest.approx([200 / 3, 200 / 3])
+    assert near_bound_pct(tau, [10.0, 5.0], ~phase) == [0.0, 0.0]

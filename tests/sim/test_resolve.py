@@ -242,3 +242,31 @@ def test_a_blade_course_named_like_a_paper_label_is_told_apart(tmp_path, capsys)
     assert code == 2
     assert "course T03" in err and "scenario.initial_offset = [0.0, -0.1, 0.134357] m" in err
     assert "not the paper's T3 (which is T24)" in err and "scenario.approach=planned" in err
+
+
+def test_the_real_cell_sets_every_disturbance_and_commissioning_and_set_still_wins():
+    from afp_drake.sim.presets import CELLS, REAL_CELL_DISTURBANCES, cell_fields
+
+    resolved = resolve_config("II", 3, "pid-nn", None, {}, ("cell.payload.mass=0.2",), cell="real")
+    c = resolved.config
+    assert c.commission.enabled
+    assert c.cell.joint_friction.coulomb == [7.1, 5.1, 6.8, 6.9, 2.1, 2.3]
+    assert c.ft_sensor.noise_force_std == 0.05 and c.scenario.tow_tension.tension == 4.0
+    assert c.cell.part.pose_error.dp_W == [0.002, -0.002, 0.001]
+    assert c.cell.payload.mass == 0.2  # --set overrides the cell
+    assert "cell.joint_friction.coulomb = [7.1, 5.1, 6.8, 6.9, 2.1, 2.3] (--cell real)" in (
+        resolved.overrides
+    )
+    assert set(REAL_CELL_DISTURBANCES) == {
+        "ft_noise",
+        "ft_bias",
+        "part_pose",
+        "payload",
+        "joint_friction",
+        "tow_tension",
+    }
+    ideal = resolve_config("II", 3, "pid-nn", None, {}, ()).config
+    assert ideal == resolve_config("II", 3, "pid-nn", None, {}, (), cell="ideal").config
+    assert not ideal.commission.enabled and CELLS["ideal"] == {}
+    with pytest.raises(AfpInputError, match="^--cell 'lab' is unknown; use one of ideal, real$"):
+        cell_fields("lab")
