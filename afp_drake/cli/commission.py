@@ -17,7 +17,8 @@ from afp_drake.sim.resolve import resolve_config
 
 
 def write_commission(result, out: Path, label: str) -> dict[str, Path]:
-    """DIR/identified.yaml (the `cell.identified` block a run loads with --config),
+    """DIR/identified.yaml (the `cell.identified` block a run loads with --config, and
+    `controller.friction_feedforward` when the run would use the identified friction),
     DIR/commission.json (the whole report) and DIR/commission.md."""
     out.mkdir(parents=True, exist_ok=True)
     files = {
@@ -26,6 +27,8 @@ def write_commission(result, out: Path, label: str) -> dict[str, Path]:
         "markdown": out / "commission.md",
     }
     identified = {"cell": {"identified": dataclasses.asdict(result.identified)}}
+    if result.friction_feedforward:  # as `simulate --commission` would lay
+        identified["controller"] = {"friction_feedforward": True}
     files["identified"].write_text(
         "# What `afp-drake commission` identified; a run loads it with --config this file\n"
         + yaml.safe_dump(identified, sort_keys=False)

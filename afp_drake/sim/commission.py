@@ -62,11 +62,18 @@ class CommissionResult:
     sim_time_s: float
     wall_time_s: float
     steps: list[str] = field(default_factory=list)
+    #: The run that follows drives the identified friction as feed-forward
+    #: (`commission.friction_feedforward`, with the friction identified).
+    friction_feedforward: bool = False
 
     def applied(self, config):
-        """`config` with the identified cell for the controller's models."""
+        """`config` with the identified cell for the controller's models, and the
+        identified friction as feed-forward when `friction_feedforward`."""
         cell = dataclasses.replace(config.cell, identified=self.identified)
-        return dataclasses.replace(config, cell=cell)
+        controller = config.controller
+        if self.friction_feedforward:
+            controller = dataclasses.replace(controller, friction_feedforward=True)
+        return dataclasses.replace(config, cell=cell, controller=controller)
 
 
 def nominal_cell(cell_config):
@@ -346,7 +353,8 @@ def commission(config, progress: bool = False) -> CommissionResult:
     sim = rig.time
     wall = time.perf_counter() - wall0
     report["sim_time_s"], report["wall_time_s"] = sim, wall
-    return CommissionResult(identified, report, sim, wall, report["steps"])
+    feedforward = cfg.commission.friction_feedforward and bool(identified.friction_coulomb)
+    return CommissionResult(identified, report, sim, wall, report["steps"], feedforward)
 
 
 def _nominal_tool(cell):

@@ -19,6 +19,10 @@ class CommissionConfig:
     tool_load: bool = True  # identify the tool load and the F/T sensor's offsets
     part_registration: bool = True  # find the part's pose by touch (after the tool load)
     joint_friction: bool = True  # identify the joints' friction
+    #: The run that follows drives the identified friction as feed-forward
+    #: (controller.friction_feedforward, beside the disturbance observer, which then
+    #: corrects what the model misses; docs/results.md "Friction compensation").
+    friction_feedforward: bool = True
     #: m: commissioning moves this high above the run's initial tool pose (free air).
     air_height: float = 0.15
     #: rad: how far the wrist joints J4, J5, J6 turn between the load poses.

@@ -220,6 +220,11 @@ def test_the_identified_yaml_loads_as_a_config(tmp_path, commissioned):
     assert got.keys() == want.keys()
     for key, value in want.items():
         np.testing.assert_allclose(got[key], value, rtol=1e-12, err_msg=key)
+    # the identified friction drives the feed-forward, as in the commissioned run
+    assert commissioned.friction_feedforward and loaded.controller.friction_feedforward
+    assert commissioned.applied(loaded).controller.friction_feedforward
+    off = dataclasses.replace(commissioned, friction_feedforward=False)
+    assert not off.applied(resolve_config("II", 3, "pid-nn").config).controller.friction_feedforward
     assert "tool" in files["markdown"].read_text()
     import json
 
