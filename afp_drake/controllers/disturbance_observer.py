@@ -125,7 +125,7 @@ class DisturbanceObserver(ParameterizedSystem):
 
     def residual(self, q_prev, v_prev, v, tau_prev, wrench_W) -> np.ndarray:
         """d_k: the disturbance torque one step implies (before the low-pass)."""
-        model, ctx, n = self._model, self._model_context, self._n
+        model, ctx = self._model, self._model_context
         model.SetPositions(ctx, q_prev)
         model.SetVelocities(ctx, v_prev)
         M = model.CalcMassMatrix(ctx)
@@ -142,12 +142,7 @@ class DisturbanceObserver(ParameterizedSystem):
         # Spatial velocity rows are [ω; v]; the wrench is [F; M about S].
         tau_ext = J[3:].T @ wrench_W[:3] + J[:3].T @ wrench_W[3:]
         return (
-            M @ (v - v_prev) / self._time_step
-            + Cv
-            - tau_g
-            + self._damping * v
-            - tau_prev
-            - tau_ext[:n]
+            M @ (v - v_prev) / self._time_step + Cv - tau_g + self._damping * v - tau_prev - tau_ext
         )
 
     def _update(self, context: Context, state: State) -> None:

@@ -88,8 +88,8 @@ class RunSignals:
     f_sensor: np.ndarray | None = None  # (n,) N, the F/T sensor's normal force (reported beside)
     #: Seconds after the first contact before `force_peak_n` counts (the landing transient).
     peak_after_s: float = 0.2
-    #: (n,) bool: the reference is in a landing (planning.reference.Phase.LAND, at rest on
-    #: a course's start); None: no landings (older logs).
+    #: (n,) bool: the reference is in a landing (planning.reference.Phase.TOUCHDOWN or
+    #: LAND, onto and at rest on a course's start); None: no landings (older logs).
     landing: np.ndarray | None = None
 
 
@@ -110,11 +110,8 @@ def landing_metrics(s: RunSignals, own: np.ndarray) -> dict:
     land &= own
     if not on.any():
         return {}
-    start = int(np.flatnonzero(land)[0]) if land.any() else int(np.flatnonzero(on)[0])
     t_feed = t[np.flatnonzero(on)[0]]
-    window = np.zeros(len(t), dtype=bool)
-    window[start:] = True
-    window &= own & (t <= t_feed + LANDING_WINDOW_S) & (land | on)
+    window = (land | on) & (t <= t_feed + LANDING_WINDOW_S)
     f = np.asarray(s.f_normal)
     contact = np.asarray(s.in_contact, dtype=bool) & window
     if not contact.any():
