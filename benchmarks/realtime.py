@@ -9,6 +9,8 @@
    and roller: the plant step's own cost.
 3. The same full diagram with its loggers sampling once a second: what logging (and the
    outputs only the loggers read) costs.
+4. With `--set KEY=VALUE` (repeatable): the full diagram with those config values, beside
+   the default one, to measure what a block costs (e.g. `controller.dynamics_feedforward=false`).
 
 The three are advanced window by window in turn, in one process, so that load from
 elsewhere on the machine falls on all of them alike; each window is timed in CPU time of
@@ -30,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from afp_drake.sim.presets import preset
 from afp_drake.sim.press import build_press_demo  # noqa: E402
+from afp_drake.sim.resolve import parse_set, with_values
 from afp_drake.sim.simulation import AfpSimulation  # noqa: E402
 
 
@@ -76,12 +79,19 @@ def main() -> None:
     parser.add_argument("--window", type=float, default=0.5, help="simulated s per window")
     parser.add_argument("--repeats", type=int, default=7, help="windows per variant")
     parser.add_argument("--start", type=float, default=8.0, help="s into the run")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="a variant's config"
+    )
     args = parser.parse_args()
 
     config = preset("II", 3, "pid-nn")
     full = AfpSimulation(config)
     unlogged = AfpSimulation(dataclasses.replace(config, log_period=1.0))
-    for sim in (full, unlogged):
+    others = [full, unlogged]
+    if args.set:
+        variant = AfpSimulation(with_values(config, dict(map(parse_set, args.set))))
+        others.append(variant)
+    for sim in others:
         sim.simulator.AdvanceTo(args.start)
     t_mid = args.start + args.window * args.repeats / 2
     variants = {
@@ -89,6 +99,8 @@ def main() -> None:
         "plant alone": plant_alone(config, full, t_mid),
         "logging at 1 s": unlogged.simulator,
     }
+    if args.set:
+        variants["with --set"] = variant.simulator
     samples = {name: [] for name in variants}
     for _ in range(args.repeats):
         for name, simulator in variants.items():
@@ -113,6 +125,12 @@ def main() -> None:
         f"  logging at 1 ms and the outputs only loggers read: "
         f"{full_med - stats['logging at 1 s'][1]:.0f} µs/step (medians)"
     )
+    if args.set:
+        var_min, var_med = stats["with --set"]
+        print(
+            f"  with --set {' '.join(args.set)}: {var_med / full_med:.3f} of the full diagram "
+            f"(medians), {var_min / full_min:.3f} (minima)"
+        )
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from afp_drake.controllers import (
 )
 from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
 from afp_drake.controllers.disturbance_observer import DisturbanceObserver
+from afp_drake.controllers.dynamics_feedforward import dynamics_feedforward_source
 from afp_drake.controllers.friction_feedforward import from_identified
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.sim.config import SimulationConfig
@@ -43,6 +44,7 @@ class References:
     frame: dict[str, OutputPort]  # desired task frame, by TASK_FRAME_SLICES name
     q: OutputPort
     v: OutputPort
+    q_d_trajectory: object = None  # the PiecewisePolynomial q_d(t) behind q_d_source
 
 
 def add_controller(
@@ -101,16 +103,20 @@ def add_controller(
     if c.disturbance_observer:
         observer = _add_observer(builder, cell, refs, sensing["ft_sensor"], c, ts)
         systems["disturbance_observer"] = observer
-    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs.v_d, observer)
+    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs, observer)
     return systems
+
+
+def _controller_model(cell: CellHandles):
+    """The controller's model of arm + head: the nominal one (the URDF's damping, not the
+    plant's), with the tool load commissioning identified."""
+    return cell.model_plant if cell.model_plant is not None else nominal_model_plant(cell.config)
 
 
 def _add_observer(builder, cell: CellHandles, refs: References, ft_sensor, c, ts):
     """The disturbance observer on the controller's model: the nominal arm + head (the
     URDF's damping, not the plant's), with the tool load commissioning identified."""
-    model = cell.model_plant
-    if model is None:
-        model = nominal_model_plant(cell.config)
+    model = _controller_model(cell)
     observer = builder.AddNamedSystem(
         "disturbance_observer",
         DisturbanceObserver(
@@ -176,11 +182,12 @@ def _add_mixer(
     in_contact,
     c: ControllerConfig,
     ts,
-    v_d,
+    refs: References,
     observer=None,
 ):
     """τ = (I − S)τ_q + S τ_f (+ g(q), + the friction feed-forward on v_d, + the
-    observer's cancellation), saturated, to the plant's actuation."""
+    reference's dynamics, + the observer's cancellation), saturated, to the plant's
+    actuation."""
     plant = cell.plant
     task_mode = c.selection_mode == "task"
     mixer = builder.AddNamedSystem(
@@ -205,11 +212,18 @@ def _add_mixer(
             "friction_feedforward",
             from_identified(cell.config.identified, c.friction_smoothing_velocity, cell.arm_joints),
         )
-        builder.Connect(v_d, ff.GetInputPort("v_d"))
+        builder.Connect(refs.v_d, ff.GetInputPort("v_d"))
         feedforward.append(ff.GetOutputPort("tau_ff"))
         if observer is not None:  # the observer corrects what the friction model misses
             builder.Connect(ff.GetOutputPort("tau_ff"), observer.GetInputPort("tau_model"))
         systems["friction_feedforward"] = ff
+    if c.dynamics_feedforward:
+        source = builder.AddNamedSystem(
+            "dynamics_feedforward",
+            dynamics_feedforward_source(_controller_model(cell), refs.q_d_trajectory),
+        )
+        feedforward.append(source.get_output_port())
+        systems["dynamics_feedforward"] = source
     if observer is not None:
         feedforward.append(observer.GetOutputPort("tau_comp"))
     if c.gravity_compensation:

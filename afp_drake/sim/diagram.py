@@ -162,6 +162,7 @@ def _add_references(
         frame={name: frame_split.get_output_port(i) for i, name in enumerate(TASK_FRAME_SLICES)},
         q=state_split.get_output_port(0),
         v=state_split.get_output_port(1),
+        q_d_trajectory=traj.q_d,
     )
 
 
