@@ -194,8 +194,8 @@ class ControllerConfig:
     friction_smoothing_velocity: float = 0.02  # rad/s, v_ε of the feed-forward's tanh
     #: Feed-forward of the reference's rigid-body dynamics on the controller's model,
     #: M(q_d)q̈_d + C(q_d, q̇_d)q̇_d + D q̇_d (controllers.dynamics_feedforward), computed
-    #: before the run from the planned q_d(t).
-    dynamics_feedforward: bool = False
+    #: before the run from the planned q_d(t); not in the paper (docs/design.md §3.13).
+    dynamics_feedforward: bool = True
     #: The generalized-momentum disturbance observer (DisturbanceObserver): the joint-side
     #: disturbance torque estimated on the controller's model and the F/T reading, and
     #: cancelled.

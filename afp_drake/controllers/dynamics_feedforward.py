@@ -73,14 +73,13 @@ def reference_torque(
             "them equal)"
         )
     times = sample_times(q_d, period)
-    v_d, a_d = q_d.derivative(1), q_d.derivative(2)
+    v_d = q_d.derivative(1)
+    Q, V, A = (p.vector_values(times) for p in (q_d, v_d, q_d.derivative(2)))
     context = model.CreateDefaultContext()
     damping = joint_damping(model)
     tau = np.empty((n, len(times)))
-    for k, t in enumerate(times):
-        tau[:, k] = inverse_dynamics(
-            model, context, q_d.value(t)[:, 0], v_d.value(t)[:, 0], a_d.value(t)[:, 0], damping
-        )
+    for k in range(len(times)):
+        tau[:, k] = inverse_dynamics(model, context, Q[:, k], V[:, k], A[:, k], damping)
     # Past its end the q_d source holds q_d and q̇_d at their end values (a spline's q̈_d
     # need not be zero there): the torque that holds that state, one period on.
     end = times[-1]

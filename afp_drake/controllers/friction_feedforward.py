@@ -47,9 +47,15 @@ class FrictionFeedforward(LeafSystem):
         output.SetFromVector(self.torque(self._v_d.Eval(context)))
 
 
-def from_identified(identified, smoothing_velocity: float, arm_joints) -> FrictionFeedforward:
+def from_identified(
+    identified, smoothing_velocity: float, arm_joints, known_damping=None
+) -> FrictionFeedforward:
     """The block from `cell.identified` (joint order: ARM_JOINTS, mapped to the plant's
-    velocity order through `arm_joints`); an error if nothing was identified."""
+    velocity order through `arm_joints`); an error if nothing was identified.
+
+    known_damping (n, plant's velocity order): a viscous damping another feed-forward
+    already supplies (the dynamics feed-forward's D q̇_d), left out of the identified
+    viscous term so that it is fed forward once."""
     if not identified.friction_coulomb:
         raise AfpInputError(
             "controller.friction_feedforward needs the identified friction "
@@ -62,4 +68,6 @@ def from_identified(identified, smoothing_velocity: float, arm_joints) -> Fricti
         a = np.zeros(n)
         a[order] = getattr(identified, f"friction_{name}")
         values[name] = a
+    if known_damping is not None:
+        values["viscous"] = values["viscous"] - np.asarray(known_damping, dtype=float)
     return FrictionFeedforward(**values, smoothing_velocity=smoothing_velocity)

@@ -27,7 +27,7 @@ from afp_drake.controllers import (
 )
 from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
 from afp_drake.controllers.disturbance_observer import DisturbanceObserver
-from afp_drake.controllers.dynamics_feedforward import dynamics_feedforward_source
+from afp_drake.controllers.dynamics_feedforward import dynamics_feedforward_source, joint_damping
 from afp_drake.controllers.friction_feedforward import from_identified
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.sim.config import SimulationConfig
@@ -210,7 +210,13 @@ def _add_mixer(
     if c.friction_feedforward:
         ff = builder.AddNamedSystem(
             "friction_feedforward",
-            from_identified(cell.config.identified, c.friction_smoothing_velocity, cell.arm_joints),
+            from_identified(
+                cell.config.identified,
+                c.friction_smoothing_velocity,
+                cell.arm_joints,
+                # the dynamics feed-forward already supplies the model's D q̇_d
+                joint_damping(_controller_model(cell)) if c.dynamics_feedforward else None,
+            ),
         )
         builder.Connect(refs.v_d, ff.GetInputPort("v_d"))
         feedforward.append(ff.GetOutputPort("tau_ff"))

@@ -37,11 +37,13 @@ VARIANTS = {
             "controller.nn_force.output_gain": [10.0] * 6,
             "controller.nn_force.error_clip": [2.0] * 6,
             "controller.disturbance_observer": False,
+            "controller.dynamics_feedforward": False,
         },
     ),
-    # The paper's blocks alone (no disturbance observer, docs/design.md §3.13), the rest as
-    # pid-nn: what the observer adds.
+    # pid-nn without the disturbance observer (docs/design.md §3.13): what the observer adds.
     "pid-nn-no-observer": ("pid-nn", {"controller.disturbance_observer": False}),
+    # pid-nn without the dynamics feed-forward (docs/design.md §3.13): what it adds.
+    "pid-nn-no-feedforward": ("pid-nn", {"controller.dynamics_feedforward": False}),
     # Scenario I with the paper's start: q_d on the course from t = 0 (no touch-down from a
     # stand-off), first course only (its settling is the claim).
     "pid-nn-paper-start": (
@@ -62,7 +64,7 @@ RUNS = tuple(
     + [("I", 1, ctrl) for ctrl in ("pid", "pid-nn")]
     + [("I", 1, "pid-nn-paper-start")]
     + [("II", 1, "pid-nn-paper-literal"), ("II", 3, "pid-nn-lyapunov")]
-    + [("II", 3, "pid-nn-no-observer")]
+    + [("II", 3, "pid-nn-no-observer"), ("II", 3, "pid-nn-no-feedforward")]
 )
 
 

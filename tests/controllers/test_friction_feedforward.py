@@ -51,11 +51,28 @@ def test_the_run_adds_it_to_gravity_compensation():
     ff_context = ff.GetMyContextFromRoot(context)
     total = diagram.GetSubsystemByName("tau_feedforward")
     gravity = handles.systems["gravity_compensation"]
+    dynamics = handles.systems["dynamics_feedforward"]
+    observer = handles.systems["disturbance_observer"]
     np.testing.assert_allclose(
         total.get_output_port().Eval(total.GetMyContextFromRoot(context)),
         ff.GetOutputPort("tau_ff").Eval(ff_context)
-        + gravity.get_output_port_generalized_force().Eval(gravity.GetMyContextFromRoot(context)),
+        + gravity.get_output_port_generalized_force().Eval(gravity.GetMyContextFromRoot(context))
+        + dynamics.get_output_port().Eval(dynamics.GetMyContextFromRoot(context))
+        + observer.GetOutputPort("tau_comp").Eval(observer.GetMyContextFromRoot(context)),
         rtol=1e-12,
+    )
+    # The dynamics feed-forward supplies the model's damping D q̇_d: the friction
+    # feed-forward's viscous term is what the identification found beyond it, once.
+    v = np.full(6, 0.5)  # rad/s, where the Coulomb level is its sliding value
+    urdf_damping = np.array([15.7, 13.9, 17.9, 13.6, 4.5, 4.7])
+    level = np.array(identified.friction_coulomb)
+    expected = (np.array(identified.friction_viscous) - urdf_damping) * v + level
+    np.testing.assert_allclose(ff.torque(v), expected, rtol=1e-9)
+    alone = build_afp_diagram(
+        with_values(config, {"controller.dynamics_feedforward": False}, "test")
+    )[1].systems["friction_feedforward"]
+    np.testing.assert_allclose(
+        alone.torque(v), np.array(identified.friction_viscous) * v + level, rtol=1e-9
     )
     with pytest.raises(AfpInputError, match="friction_feedforward needs the identified"):
         build_afp_diagram(with_values(base, {"controller.friction_feedforward": True}, "test"))
