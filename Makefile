@@ -58,12 +58,17 @@ reproduce-real: $(STAMP)
 	$(BIN)/afp-drake reproduce --cell real --out results/reproduce-real --jobs 2
 
 # The process window (docs/results.md "The process window"): feed 10-100 mm/s x f_d 10-50 N,
-# one pass each, PID+NN and the tuned PID, on the ideal and the real cell (~35 min).
+# one pass each, PID+NN and the tuned PID, on the ideal and the real cell (~25 min); the
+# real cell commissioned once, its points laid on what that found.
+WINDOW_GRID = --grid trajectory.feed_rate=0.01,0.025,0.05,0.1 --grid controller.f_d=10,25,50
 window: $(STAMP)
-	for cell in ideal real; do for c in pid-nn pid-tuned; do \
-		$(BIN)/afp-drake sweep --scenario II --test 3 --controller $$c --cell $$cell \
-			--grid trajectory.feed_rate=0.01,0.025,0.05,0.1 --grid controller.f_d=10,25,50 \
-			--out results/window-$$cell-$$c || exit 1; done; done
+	$(BIN)/afp-drake commission --cell real --out results/commission-real --quiet
+	for c in pid-nn pid-tuned; do \
+		$(BIN)/afp-drake sweep --scenario II --test 3 --controller $$c $(WINDOW_GRID) \
+			--out results/window-ideal-$$c || exit 1; \
+		$(BIN)/afp-drake sweep --scenario II --test 3 --controller $$c --cell real \
+			--config results/commission-real/identified.yaml --set commission.enabled=false \
+			$(WINDOW_GRID) --out results/window-real-$$c || exit 1; done
 
 # Refresh constraints.txt (the tested versions make and CI install): a fresh venv with the
 # newest releases pyproject.toml admits, frozen. Run `make test` on the result before committing.

@@ -12,7 +12,7 @@
 4. With `--set KEY=VALUE` (repeatable): the full diagram with those config values, beside
    the default one, to measure what a block costs (e.g. `controller.dynamics_feedforward=false`).
 
-The three are advanced window by window in turn, in one process, so that load from
+The variants are advanced window by window in turn, in one process, so that load from
 elsewhere on the machine falls on all of them alike; each window is timed in CPU time of
 this process (`time.process_time`), not wall time. Printed: min and median per variant,
 and the ratio full / plant (of the medians, and of the minima). The speed bar is on that

@@ -53,6 +53,11 @@ def sample_times(q_d: PiecewisePolynomial, period: float = SAMPLE_PERIOD) -> np.
     if not (np.isfinite(period) and period > 0):
         raise AfpInputError(f"dynamics feed-forward: sample period {period!r} must be > 0 s")
     knots = np.asarray(q_d.get_segment_times(), dtype=float)
+    if not np.isfinite(knots).all():
+        raise AfpInputError(
+            "dynamics feed-forward: q_d needs finite segment times (a planned trajectory, "
+            "not a constant)"
+        )
     pieces = [knots[:1]]
     for t0, t1 in zip(knots[:-1], knots[1:], strict=True):
         k = max(1, int(np.ceil((t1 - t0) / period - 1e-9)))
@@ -64,7 +69,7 @@ def reference_torque(
     model: MultibodyPlant, q_d: PiecewisePolynomial, period: float = SAMPLE_PERIOD
 ) -> PiecewisePolynomial:
     """τ_ff(t) of the model along q_d, first-order hold over `sample_times`; past q_d's
-    end, the torque that holds q_d and q̇_d there (no acceleration)."""
+    end, zero (the source holds q_d at rest there)."""
     n = model.num_velocities()
     if q_d.rows() != model.num_positions() or q_d.cols() != 1 or n != model.num_positions():
         raise AfpInputError(
@@ -80,13 +85,10 @@ def reference_torque(
     tau = np.empty((n, len(times)))
     for k in range(len(times)):
         tau[:, k] = inverse_dynamics(model, context, Q[:, k], V[:, k], A[:, k], damping)
-    # Past its end the q_d source holds q_d and q̇_d at their end values (a spline's q̈_d
-    # need not be zero there): the torque that holds that state, one period on.
-    end = times[-1]
-    hold = inverse_dynamics(
-        model, context, q_d.value(end)[:, 0], v_d.value(end)[:, 0], np.zeros(n), damping
-    )
-    times, tau = np.append(times, end + period), np.column_stack([tau, hold])
+    # Past its end the q_d source holds q_d with q̇_d = 0 (TrajectorySource zeroes the
+    # derivatives beyond the trajectory; a spline's q̈_d need not be zero at its end): the
+    # torque that holds it at rest, zero without gravity, one period on.
+    times, tau = np.append(times, times[-1] + period), np.column_stack([tau, np.zeros(n)])
     if not np.isfinite(tau).all():
         raise AfpInputError("dynamics feed-forward: the model gave a non-finite torque on q_d")
     return PiecewisePolynomial.FirstOrderHold(times, tau)

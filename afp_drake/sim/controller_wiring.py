@@ -44,7 +44,7 @@ class References:
     frame: dict[str, OutputPort]  # desired task frame, by TASK_FRAME_SLICES name
     q: OutputPort
     v: OutputPort
-    q_d_trajectory: object = None  # the PiecewisePolynomial q_d(t) behind q_d_source
+    q_d_trajectory: object  # the PiecewisePolynomial q_d(t) behind q_d_source
 
 
 def add_controller(

@@ -5,8 +5,10 @@ the tuned baseline's (controller presets pid, pid-nn, pid-tuned, pid-tuned-nn), 
 (T1-T6 in one run) for both controllers. Each run writes its own folder under
 DIR/runs/; DIR gets table.md, table.csv, claims.md and claims.csv (each claim of the
 paper beside our figure, afp_drake.studies.claims), rmse_bars.png (paper Figure 25) and
-compare_test1…3.png (PID/PI and PID/PI + NN on the same axes, Figures 19–24). Two runs
-are variants for the claims: the paper's controller as written and Theorem 1's rule.
+compare_test1…3.png (PID/PI and PID/PI + NN on the same axes, Figures 19–24). Five runs
+are variants (VARIANTS, and the preset pid-nn-lyapunov for Theorem 1's rule): the paper's
+Scenario I start, the paper's controller as written, Theorem 1's rule, PID+NN without the
+disturbance observer and without the dynamics feed-forward.
 `--jobs N` runs the independent simulations in N processes.
 """
 

@@ -142,6 +142,18 @@ def test_the_feed_forward_removes_the_pid_s_lag_on_a_fast_reference():
     assert with_ff < 0.1 * without
 
 
+def test_past_the_end_it_holds_the_reference_at_rest(model):
+    """The q_d source holds q_d past its end with q̇_d = 0 (TrajectorySource zeroes the
+    derivatives there), so the torque that holds it is zero, even after a reference that
+    ends moving."""
+    T = np.array([0.0, 0.5, 1.0])
+    moving = PiecewisePolynomial.FirstOrderHold(T, Q0[:, None] + np.outer([0.5] * 6, T))
+    torque = reference_torque(model, moving)
+    assert np.abs(torque.value(0.9)).max() > 1.0  # D q̇_d while it moves
+    np.testing.assert_array_equal(torque.value(1.0 + SAMPLE_PERIOD), np.zeros((6, 1)))
+    np.testing.assert_array_equal(torque.value(5.0), np.zeros((6, 1)))
+
+
 def test_bad_input_names_what_is_wrong(model):
     T = np.array([0.0, 1.0])
     wrong = PiecewisePolynomial.FirstOrderHold(T, np.zeros((3, 2)))
@@ -149,3 +161,5 @@ def test_bad_input_names_what_is_wrong(model):
         reference_torque(model, wrong)
     with pytest.raises(AfpInputError, match="sample period"):
         sample_times(_sweep(), 0.0)
+    with pytest.raises(AfpInputError, match="finite segment times"):
+        reference_torque(model, PiecewisePolynomial(np.zeros((6, 1))))

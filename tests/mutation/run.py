@@ -71,6 +71,12 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/controllers/friction_feedforward.py": (
         "tests/controllers/test_friction_feedforward.py",
     ),
+    "afp_drake/controllers/dynamics_feedforward.py": (
+        "tests/controllers/test_dynamics_feedforward.py",
+    ),
+    "afp_drake/controllers/disturbance_observer.py": (
+        "tests/controllers/test_disturbance_observer.py",
+    ),
     "afp_drake/sim/sanity.py": ("tests/sim/test_sanity.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",

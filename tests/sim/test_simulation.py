@@ -91,8 +91,10 @@ def perturbed(tmp_path_factory):
         config = short_scenario(controller, 6.0, amplitude=amplitude)
         config.scenario.perturbation.site = site
         # The paper's blocks: what the NN compensators add to the PID/PI (the disturbance
-        # observer cancels most of this disturbance for both).
+        # observer cancels most of this disturbance for both; the dynamics feed-forward
+        # takes the reference's own dynamics off both).
         config.controller.disturbance_observer = False
+        config.controller.dynamics_feedforward = False
         out = tmp_path_factory.mktemp(name.replace(" ", "_"))
         runs[name] = run_simulation(config, out, progress=False, figures=False)
     return runs
