@@ -172,3 +172,14 @@ class ParameterizedSystem(LeafSystem):
         except RuntimeError:
             return self.GetMyMutableContextFromRoot(context)
         return context
+
+
+def joint_damping(model) -> np.ndarray:
+    """D, a MultibodyPlant's viscous joint damping, in its velocity order (N·m·s/rad)."""
+    d = np.zeros(model.num_velocities())
+    for index in model.GetJointIndices():
+        joint = model.get_joint(index)
+        if joint.num_velocities():
+            start = joint.velocity_start()
+            d[start : start + joint.num_velocities()] = joint.default_damping_vector()
+    return d

@@ -10,7 +10,13 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, State
 
-from afp_drake.controllers._common import ArrayLike, ParameterizedSystem, as_time_step, as_vector
+from afp_drake.controllers._common import (
+    ArrayLike,
+    ParameterizedSystem,
+    as_time_step,
+    as_vector,
+    joint_damping,
+)
 from afp_drake.errors import AfpInputError
 
 
@@ -87,12 +93,7 @@ class DisturbanceObserver(ParameterizedSystem):
         self._model = model
         self._model_context = model.CreateDefaultContext()
         self._frame_S = sensor_frame
-        self._damping = np.zeros(n)
-        for index in model.GetJointIndices():
-            joint = model.get_joint(index)
-            if joint.num_velocities() > 0:
-                k = joint.velocity_start()
-                self._damping[k : k + joint.num_velocities()] = joint.default_damping_vector()
+        self._damping = joint_damping(model)
 
         self._q = self.DeclareVectorInputPort("q", n)
         self._v = self.DeclareVectorInputPort("v", n)

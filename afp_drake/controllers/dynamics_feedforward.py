@@ -20,23 +20,22 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from afp_drake.controllers._common import joint_damping
 from afp_drake.errors import AfpInputError
+
+__all__ = [
+    "SAMPLE_PERIOD",
+    "dynamics_feedforward_source",
+    "inverse_dynamics",
+    "joint_damping",
+    "reference_torque",
+    "sample_times",
+]
 
 #: s, the longest interval between two samples of τ_ff (first-order hold between them);
 #: every knot of q_d is a sample too. tests/controllers/test_dynamics_feedforward.py holds
 #: the hold's error against the exact τ_ff.
 SAMPLE_PERIOD = 0.005
-
-
-def joint_damping(model: MultibodyPlant) -> np.ndarray:
-    """D, the model's viscous joint damping, in the model's velocity order (N·m·s/rad)."""
-    d = np.zeros(model.num_velocities())
-    for index in model.GetJointIndices():
-        joint = model.get_joint(index)
-        if joint.num_velocities():
-            start = joint.velocity_start()
-            d[start : start + joint.num_velocities()] = joint.default_damping_vector()
-    return d
 
 
 def inverse_dynamics(

@@ -25,9 +25,10 @@ from afp_drake.controllers import (
     JointPid,
     SelectionMixer,
 )
+from afp_drake.controllers._common import joint_damping
 from afp_drake.controllers.config import ControllerConfig, NnConfig, uses_nn
 from afp_drake.controllers.disturbance_observer import DisturbanceObserver
-from afp_drake.controllers.dynamics_feedforward import dynamics_feedforward_source, joint_damping
+from afp_drake.controllers.dynamics_feedforward import dynamics_feedforward_source
 from afp_drake.controllers.friction_feedforward import from_identified
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
 from afp_drake.sim.config import SimulationConfig
@@ -100,10 +101,11 @@ def add_controller(
         builder.Connect(f_d.get_output_port(), total.get_input_port(1))
         u_f = total.get_output_port()
     observer = None
+    model = _controller_model(cell) if c.disturbance_observer or c.dynamics_feedforward else None
     if c.disturbance_observer:
-        observer = _add_observer(builder, cell, refs, sensing["ft_sensor"], c, ts)
+        observer = _add_observer(builder, model, refs, sensing["ft_sensor"], c, ts)
         systems["disturbance_observer"] = observer
-    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs, observer)
+    systems |= _add_mixer(builder, cell, tau_q, u_f, J_C, in_contact, c, ts, refs, observer, model)
     return systems
 
 
@@ -113,10 +115,8 @@ def _controller_model(cell: CellHandles):
     return cell.model_plant if cell.model_plant is not None else nominal_model_plant(cell.config)
 
 
-def _add_observer(builder, cell: CellHandles, refs: References, ft_sensor, c, ts):
-    """The disturbance observer on the controller's model: the nominal arm + head (the
-    URDF's damping, not the plant's), with the tool load commissioning identified."""
-    model = _controller_model(cell)
+def _add_observer(builder, model, refs: References, ft_sensor, c, ts):
+    """The disturbance observer on the controller's model (`_controller_model`)."""
     observer = builder.AddNamedSystem(
         "disturbance_observer",
         DisturbanceObserver(
@@ -184,6 +184,7 @@ def _add_mixer(
     ts,
     refs: References,
     observer=None,
+    model=None,
 ):
     """τ = (I − S)τ_q + S τ_f (+ g(q), + the friction feed-forward on v_d, + the
     reference's dynamics, + the observer's cancellation), saturated, to the plant's
@@ -215,7 +216,7 @@ def _add_mixer(
                 c.friction_smoothing_velocity,
                 cell.arm_joints,
                 # the dynamics feed-forward already supplies the model's D q̇_d
-                joint_damping(_controller_model(cell)) if c.dynamics_feedforward else None,
+                joint_damping(model) if c.dynamics_feedforward else None,
             ),
         )
         builder.Connect(refs.v_d, ff.GetInputPort("v_d"))
@@ -226,7 +227,7 @@ def _add_mixer(
     if c.dynamics_feedforward:
         source = builder.AddNamedSystem(
             "dynamics_feedforward",
-            dynamics_feedforward_source(_controller_model(cell), refs.q_d_trajectory),
+            dynamics_feedforward_source(model, refs.q_d_trajectory),
         )
         feedforward.append(source.get_output_port())
         systems["dynamics_feedforward"] = source
