@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# The quick suite's worker processes (pytest-xdist; one test file per worker at a time).
+TEST_WORKERS ?= 2
 
 .PHONY: demo test test-slow lint format bench reproduce reproduce-real robustness window notebook mutate constraints clean
 
@@ -22,8 +24,8 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
-	AFP_QUICK=1 $(BIN)/python -m pytest -q -p no:cacheprovider --nbmake notebooks
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	AFP_QUICK=1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) -p no:cacheprovider --nbmake notebooks
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow

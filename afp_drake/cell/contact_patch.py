@@ -43,7 +43,8 @@ class ContactPatch(LeafSystem):
             the roller–part contacts; zero out of contact).
         contact_normal_force (1): its component along the part's outward normal, N
             (positive when the roller presses on the part).
-    Computed once per context change (a cache entry shared by the outputs).
+    Computed once per context change (the packed port into its own output, the four
+    split ports from a cache entry they share).
 
     Args:
         plant: the finalized plant.
@@ -65,15 +66,17 @@ class ContactPatch(LeafSystem):
         # [p_contact (3), area, F_W (3), f_n]
         self._cache = self.DeclareCacheEntry(
             "contact",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(8)), calc=self._calc),
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(8)), calc=self._calc_cache),
             {self.all_input_ports_ticket()},
         )
         ticket = {self._cache.ticket()}
+        # The packed port (the one a run logs) straight into its output: an output port
+        # caches its value itself; the four split ports read the cache entry.
         self.DeclareVectorOutputPort(
             "patch",
             8,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c)),
-            prerequisites_of_calc=ticket,
+            lambda c, o: self._calc(c, o.get_mutable_value()),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
         )
         for name, cells in (
             ("p_contact_W", slice(0, 3)),
@@ -100,9 +103,12 @@ class ContactPatch(LeafSystem):
             return -1.0
         return 0.0
 
-    def _calc(self, context: Context, value: AbstractValue) -> None:
+    def _calc_cache(self, context: Context, value: AbstractValue) -> None:
+        self._calc(context, value.get_mutable_value())
+
+    def _calc(self, context: Context, out: np.ndarray) -> None:
+        """The packed patch into `out` (8)."""
         results = self._results.Eval(context)
-        out = value.get_mutable_value()
         own_normal = not self._normal.HasValue(context)
         if own_normal or results.num_hydroelastic_contacts() != 1:
             self._calc_general(context, results, out, own_normal)

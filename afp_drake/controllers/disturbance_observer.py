@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 from pydrake.systems.framework import BasicVector, Context, State
 
 from afp_drake.controllers._common import (
@@ -18,6 +18,9 @@ from afp_drake.controllers._common import (
     joint_damping,
 )
 from afp_drake.errors import AfpInputError
+
+_ORIGIN = np.zeros(3)  # S's origin, the wrench's point
+_STARTED = np.ones(1)
 
 
 class DisturbanceObserver(ParameterizedSystem):
@@ -94,6 +97,8 @@ class DisturbanceObserver(ParameterizedSystem):
         self._model_context = model.CreateDefaultContext()
         self._frame_S = sensor_frame
         self._damping = joint_damping(model)
+        self._no_forces = MultibodyForces(model)
+        self._world = model.world_frame()
 
         self._q = self.DeclareVectorInputPort("q", n)
         self._v = self.DeclareVectorInputPort("v", n)
@@ -126,42 +131,43 @@ class DisturbanceObserver(ParameterizedSystem):
 
     def residual(self, q_prev, v_prev, v, tau_prev, wrench_W) -> np.ndarray:
         """d_k: the disturbance torque one step implies (before the low-pass)."""
-        model, ctx = self._model, self._model_context
-        model.SetPositions(ctx, q_prev)
-        model.SetVelocities(ctx, v_prev)
-        M = model.CalcMassMatrix(ctx)
-        Cv = model.CalcBiasTerm(ctx)
-        tau_g = model.CalcGravityGeneralizedForces(ctx)
+        return self._residual(np.concatenate([q_prev, v_prev]), v, tau_prev, wrench_W)
+
+    def _residual(self, x_prev, v, tau_prev, wrench_W) -> np.ndarray:
+        """`residual` with [q_{k−1}; v_{k−1}] in one vector (as the state holds them)."""
+        model, ctx, n = self._model, self._model_context, self._n
+        model.SetPositionsAndVelocities(ctx, x_prev)
+        # M(q)(v_k − v_{k−1})/t_s + C(q, v)v: Drake's inverse dynamics with no applied
+        # force (gravity is not in it: τ_g is subtracted below).
+        inertial = model.CalcInverseDynamics(
+            ctx, (v - x_prev[n:]) / self._time_step, self._no_forces
+        )
         J = model.CalcJacobianSpatialVelocity(
-            ctx,
-            JacobianWrtVariable.kV,
-            self._frame_S,
-            np.zeros(3),
-            model.world_frame(),
-            model.world_frame(),
+            ctx, JacobianWrtVariable.kV, self._frame_S, _ORIGIN, self._world, self._world
         )
         # Spatial velocity rows are [ω; v]; the wrench is [F; M about S].
-        tau_ext = J[3:].T @ wrench_W[:3] + J[:3].T @ wrench_W[3:]
+        tau_ext = J.T @ np.concatenate([wrench_W[3:], wrench_W[:3]])
         return (
-            M @ (v - v_prev) / self._time_step + Cv - tau_g + self._damping * v - tau_prev - tau_ext
+            inertial
+            - model.CalcGravityGeneralizedForces(ctx)
+            + self._damping * v
+            - tau_prev
+            - tau_ext
         )
 
     def _update(self, context: Context, state: State) -> None:
         n = self._n
         x = context.get_discrete_state(self._state).get_value()
-        q = self._q.Eval(context)
         v = self._v.Eval(context)
         tau = self._tau.Eval(context)
         if self._tau_model.HasValue(context):
             tau = tau - self._tau_model.Eval(context)
         r = x[:n]
         if x[4 * n] > 0.5:
-            d = self.residual(
-                x[n : 2 * n], x[2 * n : 3 * n], v, x[3 * n : 4 * n], self._wrench.Eval(context)
-            )
+            d = self._residual(x[n : 3 * n], v, x[3 * n : 4 * n], self._wrench.Eval(context))
             r = r + self._params(context).a * (d - r)
         state.get_mutable_discrete_state(self._state).set_value(
-            np.concatenate([r, q, v, tau, [1.0]])
+            np.concatenate([r, self._q.Eval(context), v, tau, _STARTED])
         )
 
     def _calc_tau_dist(self, context: Context, output: BasicVector) -> None:

@@ -159,8 +159,9 @@ class ContactKinematics(LeafSystem):
             T, rows [v_x, v_y, v_z, ω_x, ω_y, ω_z], row-major.
         p_WC (3): contact frame position, m.
         z_WC (3): tool axis (C's z) in world.
-    J_C is computed once per context change (a cache entry, the rotation into T a compiled
-    kernel); p_WC and z_WC, which the controller does not read, only when evaluated.
+    J_C is computed once per context change (the output port's own cache; the rotation
+    into T a compiled kernel); p_WC and z_WC, which the controller does not read, only
+    when evaluated.
     """
 
     def __init__(self, plant: MultibodyPlant, frame_C: Frame):
@@ -171,35 +172,24 @@ class ContactKinematics(LeafSystem):
         self._n = plant.num_positions()
         self._state_port = self.DeclareVectorInputPort("state", 2 * self._n)
         self._R_port = self.DeclareVectorInputPort("R_WT", 9)
-        self._cache = self.DeclareCacheEntry(
-            "kinematics",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(36)), calc=self._calc_cache),
-            {self.all_input_ports_ticket()},
-        )
         self._pose = self.DeclareCacheEntry(
             "pose",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6)), calc=self._calc_pose),
             {self.input_port_ticket(self._state_port.get_index())},
         )
         self._origin = np.zeros(3)
-        self.DeclareVectorOutputPort("J_C", 36, self._calc_J)
+        self._world = plant.world_frame()
+        # J_C straight into its output (an output port caches its value itself).
+        self.DeclareVectorOutputPort(
+            "J_C", 36, self._calc_J, prerequisites_of_calc={self.all_input_ports_ticket()}
+        )
         self.DeclareVectorOutputPort("p_WC", 3, self._calc_p)
         self.DeclareVectorOutputPort("z_WC", 3, self._calc_z)
-
-    def _calc_cache(self, context: Context, value: AbstractValue) -> None:
-        x = self._state_port.Eval(context)
-        plant, pc = self._plant, self._plant_context
-        plant.SetPositions(pc, x[: self._n])
-        W = plant.world_frame()
-        J_W = plant.CalcJacobianSpatialVelocity(
-            pc, JacobianWrtVariable.kV, self._frame_C, self._origin, W, W
-        )  # rows [ω; v] in world
-        value.set_value(jacobian_in_task_frame(J_W, self._R_port.Eval(context)))
 
     def _calc_pose(self, context: Context, value: AbstractValue) -> None:
         plant, pc = self._plant, self._plant_context
         plant.SetPositions(pc, self._state_port.Eval(context)[: self._n])
-        X_WC = plant.CalcRelativeTransform(pc, plant.world_frame(), self._frame_C)
+        X_WC = plant.CalcRelativeTransform(pc, self._world, self._frame_C)
         out = value.get_mutable_value()
         out[0:3] = X_WC.translation()
         out[3:6] = X_WC.rotation().matrix()[:, 2]
@@ -216,7 +206,13 @@ class ContactKinematics(LeafSystem):
         return p, z
 
     def _calc_J(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._cache.Eval(context)[:36])
+        x = self._state_port.Eval(context)
+        plant, pc, W = self._plant, self._plant_context, self._world
+        plant.SetPositions(pc, x[: self._n])
+        J_W = plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, self._frame_C, self._origin, W, W
+        )  # rows [ω; v] in world
+        output.SetFromVector(jacobian_in_task_frame(J_W, self._R_port.Eval(context)))
 
     def _calc_p(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._pose.Eval(context)[0:3])

@@ -1,6 +1,6 @@
 """Commissioning in closed loop: a cell whose true tool load, F/T offsets, part pose and
 joint friction differ from every default is identified from its own sensors within the
-issue's bars, and a run that lays with what was found holds its nominal path and force."""
+issue's bars (a run that lays with what was found: tests/sim/test_commissioned_run.py)."""
 
 import dataclasses
 
@@ -10,7 +10,6 @@ import pytest
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.commission import commission
 from afp_drake.sim.resolve import resolve_config, with_values
-from afp_drake.sim.simulation import run_simulation
 
 #: The study's F/T sensor (robustness case ft_noise) and a cell unlike any default.
 TRUTH = {
@@ -81,38 +80,6 @@ def test_part_registered_within_the_bars(commissioned):
 def test_commissioning_fits_in_its_simulated_budget(commissioned):
     assert commissioned.sim_time_s <= 120.0
     assert commissioned.report["steps"] == ["tool_load", "part_registration", "joint_friction"]
-
-
-def test_a_run_laid_with_the_identified_cell_holds_its_nominal_path_and_force():
-    """The part off its pose, a payload and an F/T bias at once: uncommissioned the tow
-    lands beside the course and the force is off by the payload's weight and the bias;
-    commissioned both are within 1.5× the nominal run's."""
-    short = {"scenario.duration": 8.0}
-    disturbed = {
-        "cell.payload.mass": 0.1,
-        "cell.payload.p_HPcm": [0.02, 0.0, 0.06],
-        "ft_sensor.bias_force": [0.0, 0.0, 0.2],
-        "ft_sensor.bias_drift": [0.0, 0.0, 0.005],
-        "cell.part.pose_error.dp_W": [0.002, -0.002, 0.001],
-        "cell.part.pose_error.drpy_deg": [0.2, -0.2, 0.3],
-    }
-    fast = {"commission.joint_friction": False, "commission.load_poses": 7}
-    runs = {
-        name: run_simulation(_config(short | values), figures=False, progress=False).summary
-        for name, values in (
-            ("nominal", {}),
-            ("disturbed", disturbed),
-            ("commissioned", disturbed | fast | {"commission.enabled": True}),
-        )
-    }
-    nominal = runs["nominal"]["force_rmse_pct"]
-    assert runs["disturbed"]["force_rmse_pct"] > 2.0 * nominal
-    assert runs["disturbed"]["rmse_xyz_m"] > 5.0 * runs["nominal"]["rmse_xyz_m"]
-    assert runs["commissioned"]["force_rmse_pct"] <= 1.5 * nominal
-    assert runs["commissioned"]["rmse_xyz_m"] <= 1.5 * runs["nominal"]["rmse_xyz_m"]
-    assert runs["commissioned"]["contact_losses"] == 0
-    c = runs["commissioned"]["commissioning"]
-    assert abs(c["errors"]["tool_mass_kg"]) < 0.002 and c["sim_time_s"] > 0
 
 
 def test_commissioning_again_measures_afresh_and_keeps_what_it_does_not_redo():
