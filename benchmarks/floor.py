@@ -11,8 +11,9 @@ hollow, against the real one and the plant alone, interleaved in one process (CP
    (one cache entry), each output copying the value the real system's port held at
    `--start`, the update writing its state back; no arithmetic. The plant and every C++
    system (sources, demultiplexers, gravity compensation, loggers) are as in 1. It starts
-   from the state of 1 at `--start`; its τ is then constant, so the roller stays on the
-   part (the contact surface's faces and the force are printed at the end, beside 1's).
+   from the state of 1 at `--start`, and each of its windows from 1's state at that time
+   (its τ is constant, so it drifts: within a window the roller stays on the part; the
+   contact surface's faces and the force at the end are printed beside 1's).
 3. plant alone: the press demo of benchmarks/realtime.py (C++ systems only).
 
 What 2 costs above 3 is what Drake's framework and the Python↔C++ crossings of this
@@ -194,8 +195,14 @@ def main() -> None:
         "plant alone": plant_alone(config, full, t_mid),
     }
     samples = {name: [] for name in variants}
+    plant, hollow_plant = full.handles.cell.plant, hollow_handles.cell.plant
     for _ in range(args.repeats):
         for name, simulator in variants.items():
+            if name == "hollow":  # its τ is constant: start each window where 1 is
+                hollow_plant.SetPositionsAndVelocities(
+                    hollow_plant.GetMyMutableContextFromRoot(hollow.get_mutable_context()),
+                    plant.GetPositionsAndVelocities(plant_context_of(full)),
+                )
             samples[name].append(cpu_us_per_step(simulator, args.window))
 
     print("Scenario II Test 3 PID+NN, 1 ms steps, in contact on the blade (CPU time)")
@@ -206,8 +213,6 @@ def main() -> None:
     plant_med = stats["plant alone"][1]
     for name in ("full diagram", "hollow"):
         print(f"  {name} / plant alone: {stats[name][1] / plant_med:.2f} (medians)")
-    plant = full.handles.cell.plant
-    hollow_plant = hollow_handles.cell.plant
     hollow_sim = SimpleNamespace(handles=hollow_handles, context=hollow.get_context())
     print(
         f"  at the end: full {contact_faces(full)} faces, {force(plant, full.context):.1f} N; "
