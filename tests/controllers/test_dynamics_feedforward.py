@@ -154,12 +154,82 @@ def test_past_the_end_it_holds_the_reference_at_rest(model):
     np.testing.assert_array_equal(torque.value(5.0), np.zeros((6, 1)))
 
 
+def test_sample_times_cut_each_interval_to_the_period():
+    """Every knot is a sample; an interval longer than the period is cut into equal parts
+    of at most the period (an interval of exactly two periods into two)."""
+    knots = np.array([0.0, 0.003, 0.013, 0.023])
+    q_d = PiecewisePolynomial.FirstOrderHold(knots, np.outer(np.ones(6), knots))
+    np.testing.assert_allclose(
+        sample_times(q_d), [0.0, 0.003, 0.008, 0.013, 0.018, 0.023], rtol=0, atol=1e-15
+    )
+    np.testing.assert_allclose(sample_times(q_d, 0.02), knots, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        sample_times(q_d, 0.004),
+        [
+            0.0,
+            0.003,
+            0.003 + 0.01 / 3,
+            0.003 + 0.02 / 3,
+            0.013,
+            0.013 + 0.01 / 3,
+            0.013 + 0.02 / 3,
+            0.023,
+        ],
+        rtol=0,
+        atol=1e-15,
+    )
+
+
+def test_the_period_given_is_the_one_sampled(model):
+    """reference_torque and the block sample at the period they are given, not the
+    default: the torque's breaks are sample_times at that period (and one period past
+    the end), and the block plays that torque back."""
+    q_d = _sweep()
+    torque = reference_torque(model, q_d, 0.02)
+    breaks = np.append(sample_times(q_d, 0.02), q_d.end_time() + 0.02)
+    np.testing.assert_allclose(torque.get_segment_times(), breaks, rtol=0, atol=1e-12)
+    source = dynamics_feedforward_source(model, q_d, 0.02)
+    context = source.CreateDefaultContext()
+    for t in (0.11, 0.37, 0.74, 1.21):
+        context.SetTime(t)
+        np.testing.assert_allclose(
+            source.get_output_port().Eval(context), torque.value(t)[:, 0], rtol=1e-12
+        )
+    # the default period's hold differs there (τ_ff is not linear between 20 ms samples)
+    fine = reference_torque(model, q_d)
+    assert max(np.abs(fine.value(t) - torque.value(t)).max() for t in (0.11, 0.37)) > 1e-3
+
+
 def test_bad_input_names_what_is_wrong(model):
     T = np.array([0.0, 1.0])
     wrong = PiecewisePolynomial.FirstOrderHold(T, np.zeros((3, 2)))
     with pytest.raises(AfpInputError, match="3 rows"):
         reference_torque(model, wrong)
+    # a matrix-valued q_d (6 × 2) is refused too, with the whole message
+    matrix = PiecewisePolynomial(np.zeros((6, 2)))
+    with pytest.raises(
+        AfpInputError,
+        match=r"^dynamics feed-forward: q_d has 6 rows; the model has 6 positions and 6 "
+        r"velocities \(a joint-space model needs them equal\)$",
+    ):
+        reference_torque(model, matrix)
     with pytest.raises(AfpInputError, match="sample period"):
         sample_times(_sweep(), 0.0)
-    with pytest.raises(AfpInputError, match="finite segment times"):
+    with pytest.raises(
+        AfpInputError,
+        match=r"^dynamics feed-forward: q_d needs finite segment times \(a planned "
+        r"trajectory, not a constant\)$",
+    ):
         reference_torque(model, PiecewisePolynomial(np.zeros((6, 1))))
+    nan = PiecewisePolynomial.FirstOrderHold(T, np.full((6, 2), np.nan))
+    with pytest.raises(
+        AfpInputError, match=r"^dynamics feed-forward: q_d or its derivatives are not finite"
+    ):
+        reference_torque(model, nan)
+    # finite but beyond what the model's torque can hold (C(q, v)v overflows)
+    huge = PiecewisePolynomial.FirstOrderHold(T, np.outer(np.ones(6), [0.0, 1e200]))
+    with pytest.raises(
+        AfpInputError,
+        match=r"^dynamics feed-forward: the model gave a non-finite torque on q_d$",
+    ):
+        reference_torque(model, huge)
