@@ -162,7 +162,8 @@ class FreeMotionSegment(Segment):
     X_b: RigidTransform = None
 
     def _tau(self, t):
-        return (t - self.t0) / self.duration if self.duration > 0 else 1.0
+        # a zero-duration move is at its end at every time (one value per time sampled)
+        return (t - self.t0) / self.duration if self.duration > 0 else np.full(np.shape(t), 1.0)
 
     def pose(self, t: float) -> RigidTransform:
         s, _, _ = quintic(self._tau(t))

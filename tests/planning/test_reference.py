@@ -61,3 +61,45 @@ def test_the_binding_limit_wins_and_a_short_move_takes_the_minimum():
     tiny = RigidTransform([0.3, 0.001, 0.2])
     assert free_motion_duration(X_a, tiny, V_MAX, W_MAX, T_MIN) == T_MIN
     assert_allclose(free_motion_duration(X_a, X_a, V_MAX, W_MAX, T_MIN), T_MIN)
+
+
+def test_quintic_derivatives_are_those_of_s_and_it_holds_outside_0_1():
+    """ds and dds against central differences of s and ds; 0 before τ = 0 and 1 after τ = 1,
+    at rest there."""
+    tau = np.linspace(0.02, 0.98, 49)
+    h = 1e-6
+    s_plus, ds_plus, _ = quintic(tau + h)
+    s_minus, ds_minus, _ = quintic(tau - h)
+    _, ds, dds = quintic(tau)
+    assert_allclose(ds, (s_plus - s_minus) / (2 * h), rtol=1e-6, atol=1e-8)
+    assert_allclose(dds, (ds_plus - ds_minus) / (2 * h), rtol=1e-6, atol=1e-6)
+    assert np.abs(dds).max() > 5.0  # 10/√3 ≈ 5.77 at its peaks
+    for value, expected in ((-0.5, 0.0), (0.0, 0.0), (1.0, 1.0), (1.5, 1.0), (3.0, 1.0)):
+        s, ds, dds = quintic(value)
+        assert (s, ds, dds) == (expected, 0.0, 0.0)
+
+
+def test_a_free_motion_samples_its_poses_from_its_own_start_and_holds_its_ends():
+    """A segment that starts at t0 = 2 s: sample() gives pose() at every time, the start pose
+    before t0 and the end pose after it ends; a zero-duration segment is its end pose."""
+    X_a = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.3, 0.0, 0.2])
+    X_b = RigidTransform(RollPitchYaw(-0.4, 0.5, 1.0), [0.5, 0.1, 0.25])
+    seg = FreeMotionSegment(2.0, 2.6, Phase.APPROACH, X_a=X_a, X_b=X_b)  # [t0, t1]
+    t = np.array([1.0, 2.0, 2.15, 2.3, 2.45, 2.6, 3.5])
+    p, R, contact = seg.sample(t)
+    for k, t_k in enumerate(t):
+        X = seg.pose(t_k)
+        assert_allclose(p[k], X.translation(), atol=1e-12)
+        assert_allclose(R[k], X.rotation().matrix(), atol=1e-9)
+    assert_allclose(contact, p, atol=0)
+    assert_allclose(p[0], X_a.translation(), atol=1e-15)
+    assert_allclose(p[-1], X_b.translation(), atol=1e-15)
+    assert_allclose(p[3], (X_a.translation() + X_b.translation()) / 2, atol=1e-12)  # s(½) = ½
+    assert np.linalg.norm(seg.velocity(2.3)) == pytest.approx(
+        1.875 * np.linalg.norm(X_b.translation() - X_a.translation()) / 0.6, rel=1e-12
+    )
+    instant = FreeMotionSegment(2.0, 2.0, Phase.APPROACH, X_a=X_a, X_b=X_b)
+    p, R, _ = instant.sample(np.array([1.0, 2.0, 3.0]))
+    assert_allclose(p, np.tile(X_b.translation(), (3, 1)), atol=1e-15)
+    assert_allclose(R[1], X_b.rotation().matrix(), atol=1e-12)
+    assert_allclose(instant.pose(2.0).translation(), X_b.translation(), atol=1e-15)
