@@ -73,11 +73,16 @@ def ask(process: subprocess.Popen, window: float) -> float:
 
 
 def checkout(ref: str, into: Path) -> Path:
-    subprocess.run(
+    done = subprocess.run(
         ["git", "-C", str(ROOT), "worktree", "add", "--detach", "--force", str(into), ref],
-        check=True,
         capture_output=True,
+        text=True,
     )
+    if done.returncode != 0:
+        raise SystemExit(
+            f"before_after.py: cannot check out {ref!r} ({done.stderr.strip()}); give a commit "
+            "of this clone's history with --before/--after (a shallow clone lacks old ones)"
+        )
     return into
 
 
