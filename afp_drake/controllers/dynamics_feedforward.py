@@ -79,8 +79,9 @@ def reference_torque(
     times = sample_times(q_d, period)
     v_d = q_d.derivative(1)
     Q, V, A = (p.vector_values(times) for p in (q_d, v_d, q_d.derivative(2)))
-    if not (np.isfinite(Q).all() and np.isfinite(V).all() and np.isfinite(A).all()):
-        k = int(np.flatnonzero(~np.isfinite(np.vstack([Q, V, A])).all(axis=0))[0])
+    not_finite = ~np.isfinite(np.vstack([Q, V, A])).all(axis=0)  # per sample time
+    if not_finite.any():
+        k = int(np.flatnonzero(not_finite)[0])
         raise AfpInputError(
             f"dynamics feed-forward: q_d or its derivatives are not finite at t = {times[k]:g} s"
         )

@@ -236,10 +236,12 @@ def _add_mixer(
     if c.gravity_compensation:
         # The controller's model of arm + head: the plant itself, unless the plant carries
         # a payload the model does not know (cell.payload).
-        model = cell.model_plant if cell.model_plant is not None else plant
+        gravity_model = cell.model_plant if cell.model_plant is not None else plant
         gravity = builder.AddNamedSystem(
             "gravity_compensation",
-            InverseDynamics(model, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+            InverseDynamics(
+                gravity_model, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+            ),
         )
         builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
         feedforward.append(gravity.get_output_port_generalized_force())
