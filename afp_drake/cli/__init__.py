@@ -1,7 +1,7 @@
 """Stage 7, cli: the `afp-drake` command line (docs/cli.md), argparse only here.
 
 One module a command (`blade`, `paths`, `simulate`, `config`, `reproduce`, `claims`,
-`sweep`, `robustness`, `press`, `diagram`), each exposing `register_cli(subparsers)`, which
+`sweep`, `robustness`, `ply`, `press`, `diagram`), each exposing `register_cli(subparsers)`, which
 adds its sub-parser and sets `func`; `common` declares the arguments several commands share
 (the preset, its layers, where many runs go). This module collects them and turns bad input
 (`AfpInputError`, a bad argument, a file that cannot be read or written) into one clear
@@ -31,6 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = tuple(
         "claims",
         "sweep",
         "robustness",
+        "ply",
         "press",
         "diagram",
     )

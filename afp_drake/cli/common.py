@@ -45,15 +45,26 @@ def add_preset_arguments(
         "--config file's, else 3",
     )
     if controller:
-        p.add_argument(
-            "--controller",
-            choices=CONTROLLERS,
-            default=None,
-            help="; ".join(f"{k}: {v}" for k, v in CONTROLLER_HELP.items())
-            + "; default: the --config file's, else pid-nn",
-        )
+        add_controller_argument(p)
     if config:
         p.add_argument("--config", default="", help=config)
+    add_cell_argument(p)
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
+
+
+def add_controller_argument(p: argparse.ArgumentParser) -> None:
+    """Adds --controller: one of the controller presets."""
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default=None,
+        help="; ".join(f"{k}: {v}" for k, v in CONTROLLER_HELP.items())
+        + "; default: the --config file's, else pid-nn",
+    )
+
+
+def add_cell_argument(p: argparse.ArgumentParser) -> None:
+    """Adds --cell: the ideal or the real cell."""
     p.add_argument(
         "--cell",
         choices=tuple(CELLS),
@@ -63,7 +74,6 @@ def add_preset_arguments(
         "model does not know, the LWA 4P's joint friction, the tow's tension), with "
         "commissioning first",
     )
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
 
 
 def add_executor_arguments(p: argparse.ArgumentParser) -> None:

@@ -158,6 +158,70 @@ class ScenarioConfig:
 
 
 @dataclass
+class PlyConfig:
+    """The tow a course lays and how a ply is judged (`afp-drake ply`, docs/ply.md).
+
+    The band a course lays is `tows_per_band` tows of `tow_width` side by side; its edges
+    are the as-laid centre line ± half the band, in the surface. The default band is the
+    planner's spacing (`scenario.toolpaths.spacing`, 10 mm): courses planned edge to edge.
+    The tolerances are those a ply is passed or failed on: the gap and the overlap between
+    adjacent courses, a course's start and end (along or across it), and compaction: a
+    sample point across the band is under-compacted where its pressure is below
+    `pressure_fraction` of the band's mean pressure there (or below `min_pressure`); a
+    course passes where at least `band_pct` % of its band width is compacted along at least
+    `length_pct` % of its length.
+    """
+
+    tow_width: float = 0.0  # m, one tow; 0: the planner's spacing over tows_per_band
+    tows_per_band: int = 1  # tows side by side in one course's band
+    #: Log the pressure across the band (CompactionProbe) at the diagnostics period.
+    log_compaction: bool = False
+    profile_bins: int = 20  # pressure samples across the band
+    gap_tolerance: float = 0.76e-3  # m (0.030 in), between adjacent courses' bands
+    overlap_tolerance: float = 0.76e-3  # m (0.030 in), between adjacent courses' bands
+    start_end_tolerance: float = 1.27e-3  # m (0.050 in), along and across
+    pressure_fraction: float = 0.5  # of the band's mean pressure at that station
+    min_pressure: float = 0.0  # Pa, an absolute floor beside it
+    band_pct: float = 95.0  # % of the band width compacted ...
+    length_pct: float = 95.0  # ... along this % of the course's length
+
+    def band_width(self, spacing: float) -> float:
+        """The band's width (m) for the planner's `spacing`."""
+        tow = self.tow_width if self.tow_width > 0 else spacing / self.tows_per_band
+        return tow * self.tows_per_band
+
+
+def validate_ply(p: PlyConfig, prefix: str = "ply") -> None:
+    """Each field of PlyConfig in its range (one AfpInputError naming the first bad one)."""
+    if not (np.isfinite(p.tow_width) and 0.0 <= p.tow_width <= 0.1):
+        raise AfpInputError(
+            f"{prefix}.tow_width = {p.tow_width!r} must be in [0, 0.1] m (0: the planner's spacing)"
+        )
+    if not (isinstance(p.tows_per_band, int) and 1 <= p.tows_per_band <= 64):
+        raise AfpInputError(
+            f"{prefix}.tows_per_band = {p.tows_per_band!r} must be an integer in [1, 64]"
+        )
+    if not (isinstance(p.profile_bins, int) and 2 <= p.profile_bins <= 200):
+        raise AfpInputError(
+            f"{prefix}.profile_bins = {p.profile_bins!r} must be an integer in [2, 200]"
+        )
+    for name in ("gap_tolerance", "overlap_tolerance", "start_end_tolerance"):
+        v = getattr(p, name)
+        if not (np.isfinite(v) and 0.0 <= v <= 0.05):
+            raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [0, 0.05] m")
+    if not (np.isfinite(p.pressure_fraction) and 0.0 <= p.pressure_fraction <= 1.0):
+        raise AfpInputError(
+            f"{prefix}.pressure_fraction = {p.pressure_fraction!r} must be in [0, 1]"
+        )
+    if not (np.isfinite(p.min_pressure) and p.min_pressure >= 0.0):
+        raise AfpInputError(f"{prefix}.min_pressure = {p.min_pressure!r} must be ≥ 0 Pa")
+    for name in ("band_pct", "length_pct"):
+        v = getattr(p, name)
+        if not (np.isfinite(v) and 0.0 <= v <= 100.0):
+            raise AfpInputError(f"{prefix}.{name} = {v!r} must be in [0, 100] %")
+
+
+@dataclass
 class SimulationConfig:
     """Everything needed to rerun a simulation (saved as DIR/config.yaml)."""
 
@@ -175,6 +239,8 @@ class SimulationConfig:
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     #: Commissioning: identify the tool load, the F/T offsets and the joints' friction.
     commission: CommissionConfig = field(default_factory=CommissionConfig)
+    #: The tow band and the ply's tolerances (afp-drake ply).
+    ply: PlyConfig = field(default_factory=PlyConfig)
     log_period: float = 1e-3  # s
     realtime_rate: float = 0.0  # 0: as fast as possible
 
@@ -307,6 +373,7 @@ def validate_config(config: SimulationConfig) -> None:
         )
     if not part_stl_path(config.cell.part).exists():
         raise AfpInputError(missing_part_message(config.cell.part))
+    validate_ply(config.ply)
     if not (np.isfinite(config.log_period) and config.log_period > 0):
         raise AfpInputError(f"log_period = {config.log_period!r} must be > 0 s")
     if s.duration / config.log_period > MAX_LOG_SAMPLES:

@@ -34,6 +34,7 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
+from afp_drake.cell.compaction import CompactionProbe
 from afp_drake.cell.contact_patch import ContactPatch
 from afp_drake.cell.disturbances import JointFriction, TowTension
 from afp_drake.cell.ft_sensor import add_ft_sensor
@@ -195,12 +196,29 @@ def _add_sensing(
     # Force control only on a course (and its unload): lifting off at a retract is
     # planned, not a loss.
     builder.Connect(refs.frame["force_armed"], contact.GetInputPort("armed"))
-    return {
+    systems = {
         "ft_sensor": ft,
         "contact_kinematics": kin,
         "contact_patch": patch,
         "contact_state": contact,
     }
+    if config.ply.log_compaction:  # measurement only: evaluated when its logger publishes
+        probe = builder.AddNamedSystem(
+            "compaction",
+            CompactionProbe(
+                plant,
+                *_roller_and_part_geometries(cell),
+                band_width=config.ply.band_width(config.scenario.toolpaths.spacing),
+                bins=config.ply.profile_bins,
+            ),
+        )
+        builder.Connect(
+            plant.get_contact_results_output_port(), probe.GetInputPort("contact_results")
+        )
+        builder.Connect(refs.frame["normal_W"], probe.GetInputPort("normal_W"))
+        builder.Connect(refs.frame["R_WT"], probe.GetInputPort("R_WT"))
+        systems["compaction"] = probe
+    return systems
 
 
 def _add_perturbation(

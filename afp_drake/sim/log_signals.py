@@ -49,6 +49,8 @@ DIAGNOSTIC_LOGS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("force_pi", (("u_pi", "u_f"),)),
     ("selection_mixer", (("tau_unsaturated", "tau_unsaturated"),)),
     ("contact_state", (("contact_state", "contact_state"),)),
+    # only with ply.log_compaction: the pressure across the tow band (CompactionProbe)
+    ("compaction", (("compaction", "profile"),)),
     *(
         (
             label,

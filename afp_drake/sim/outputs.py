@@ -19,6 +19,7 @@ from tqdm import tqdm
 from afp_drake import PROJECT_ROOT
 from afp_drake.cell.config import part_stl_path
 from afp_drake.controllers.config import uses_nn
+from afp_drake.sim.as_laid import write_as_laid
 from afp_drake.sim.config import SimulationConfig
 from afp_drake.sim.plots import run_figures
 
@@ -176,13 +177,18 @@ class Progress:
 
 
 def write_run_folder(result, out: Path, keep_log=True, figures=True, meshcat=None) -> None:
-    """Writes the run's log.npz (if `keep_log`), figures/ (if `figures`), replay.html (of
+    """Writes the run's log.npz (if `keep_log`), as_laid.npz (with ply.log_compaction),
+    figures/ (if `figures`), replay.html (of
     `meshcat`'s recording, if given) and summary.json into `out`; records each in
     `result.files`."""
     log, summary, handles = result.log, result.summary, result.handles
     if keep_log:
         np.savez_compressed(out / "log.npz", **log)
         result.files["log"] = str(out / "log.npz")
+    if "compaction" in log:  # ply.log_compaction: what the course laid (sim/as_laid.py)
+        laid = write_as_laid(log, handles, out)
+        if laid is not None:
+            result.files["as_laid"] = str(laid)
     if figures and len(log["t"]) > 1:
         result.files["figures"] = str(run_figures(log, handles, out / "figures"))
     if meshcat is not None and handles.visualizer is not None:

@@ -21,6 +21,7 @@ from pydrake.systems.analysis import Simulator
 from afp_drake.cell.config import part_stl_path
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES, in_landing, on_course
+from afp_drake.sim.as_laid import as_placed_course
 from afp_drake.sim.commission import commission
 from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
@@ -73,27 +74,6 @@ def collect_log(handles: AfpHandles, context) -> dict[str, np.ndarray]:
     for name, (times, values) in slow.items():
         log[name] = held(log["t"], times, values) if len(times) else np.zeros((n, values.shape[1]))
     return rebuild(log, handles, context)
-
-
-def as_placed_course(
-    handles: AfpHandles, p_desired_W: np.ndarray, normal_W: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The desired contact points and normals on the part as placed in the plant.
-
-    The reference is planned on the part's nominal (or registered) pose X_WP; with
-    `cell.part.pose_error` the plant holds it at X_WPa. What is laid is judged against
-    the course on the real part: each point moved by X_WPa · X_WP⁻¹ (a rigid motion of
-    the part), each normal rotated with it. Without a pose error (or a registered pose)
-    the reference itself is returned."""
-    cell = handles.cell
-    part = handles.config.cell
-    if cell.X_WP_nominal is None or (
-        part.part.pose_error.is_zero() and not part.identified.has_part_pose()
-    ):
-        return p_desired_W, normal_W
-    X = cell.X_WP.multiply(cell.X_WP_nominal.inverse())
-    R = X.rotation().matrix()
-    return p_desired_W @ R.T + X.translation(), normal_W @ R.T
 
 
 def summarize_log(log: dict[str, np.ndarray], handles: AfpHandles) -> dict:
@@ -266,7 +246,7 @@ class AfpSimulation:
             visualizer.StartRecording(set_transforms_while_recording=False)
         bar = Progress(end, progress)
         error: BaseException | None = None
-        t_wall = time.perf_counter()
+        t_wall, t_cpu = time.perf_counter(), time.process_time()
         t_start = self.context.get_time()
         try:
             t = t_start
@@ -276,7 +256,7 @@ class AfpSimulation:
                 bar.update(t)
         except (Exception, KeyboardInterrupt) as e:  # keep what was logged, then re-raise
             error = e
-        wall = time.perf_counter() - t_wall
+        wall, cpu = time.perf_counter() - t_wall, time.process_time() - t_cpu
         bar.close()
         if visualizer is not None and replay:
             visualizer.StopRecording()
@@ -297,6 +277,7 @@ class AfpSimulation:
             controller=c.controller.type,
             sim_time_s=self.context.get_time(),
             wall_time_s=wall,
+            cpu_time_s=cpu,
             realtime_factor=simulated / wall if wall > 0 else float("nan"),
             build_time_s=self.build_time_s,
             completed=error is None,

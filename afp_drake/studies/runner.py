@@ -79,13 +79,17 @@ def run_point(config_yaml: str, run_dir: str, keep_logs: bool, figures: bool = F
     return summary
 
 
-def _finished(run_dir: Path, config_yaml: str, keep_logs: bool = False) -> dict | None:
+def _finished(
+    run_dir: Path, config_yaml: str, keep_logs: bool = False, needs: tuple[str, ...] = ()
+) -> dict | None:
     """The summary of a complete earlier run of the same configuration (with its log if
-    `keep_logs`), else None."""
+    `keep_logs`, and every file of `needs`), else None."""
     try:
         if (run_dir / "config.yaml").read_text() != config_yaml:
             return None
         if keep_logs and not (run_dir / "log.npz").exists():
+            return None
+        if not all((run_dir / name).exists() for name in needs):
             return None
         summary = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError):
@@ -211,17 +215,19 @@ def run_points(
     figures: bool = False,
     resume: bool = True,
     allow_empty: bool = False,
+    needs: tuple[str, ...] = (),
 ) -> tuple[dict[str, dict], int]:
     """Runs every point not already complete in `out/runs/<run_id>/` on `executor`
-    (with `resume`, complete points are read back; a failing point is recorded with its
-    error; one that measured nothing is failed too unless `allow_empty`, `with_verdict`).
+    (with `resume`, complete points are read back: a summary of the same configuration
+    and every file of `needs`; a failing point is recorded with its error; one that
+    measured nothing is failed too unless `allow_empty`, `with_verdict`).
     Returns ({run_id: summary}, the number of points run now)."""
     verdict = (lambda s: s) if allow_empty else with_verdict
     (out / "runs").mkdir(parents=True, exist_ok=True)
     summaries: dict[str, dict] = {}
     todo = []
     for point in points:
-        done = _finished(out / "runs" / point.run_id, point.config_yaml, keep_logs)
+        done = _finished(out / "runs" / point.run_id, point.config_yaml, keep_logs, needs)
         if resume and done is not None:
             summaries[point.run_id] = verdict(done)
         elif point.run_id not in {p.run_id for p in todo}:

@@ -41,7 +41,7 @@ from afp_drake.sim.simulation import AfpSimulation  # noqa: E402
 REFERENCE = Path(__file__).parent / "data" / "summary_s2t3_5s.json"
 DURATION_S = 5.0
 RTOL = 1e-6  # across machines and SIMD code paths (see above)
-TIMING = {"wall_time_s", "realtime_factor", "build_time_s"}
+TIMING = {"wall_time_s", "cpu_time_s", "realtime_factor", "build_time_s"}
 ROW_STRIDE = 250  # log samples (1 ms) between stored rows
 
 

@@ -1,0 +1,417 @@
+"""A whole ply: every course laid, each its own run, and the ply judged (`afp-drake ply`).
+
+    result = lay_ply("results/ply", courses="all", controller="pid-nn", workers=2)
+
+The part is placed once for the whole ply (the placement search over every course asked
+for, or the configured placement): a course that cannot be laid there is reported with
+why and not run. Each course that can is one run (approach, landing, lay, unload,
+lift-off) on the study runner's machinery (`studies/runner.py`: serial, a process pool or
+Dask; resumable: a course whose folder holds a complete run of the same configuration and
+its `as_laid.npz` is read back), with `ply.log_compaction` on, so that the run writes what
+it laid (`sim/as_laid.py`). The courses are independent runs: each starts from the
+controller's initial state (the nets' weights at their start).
+
+The ply is then judged (`studies/ply_quality.py`), as planned and as laid: the gap and
+overlap of each pair of adjacent courses along their length, each course's fibre angle,
+steering radius, start and end, and compaction across its band, against `ply`'s
+tolerances. Written into the study's folder:
+
+    ply.md            the verdict, per course and per pair of neighbours, and the figures
+    ply.csv           one row per course (its run's RMSE beside the ply figures)
+    ply_pairs.csv     one row per pair of adjacent courses, planned and as laid
+    ply_map.png       the ply to scale, seen along the approach: gaps and overlaps
+    compaction.png    the compacted share of the band width along every course
+    runs/<course>/    each run's folder (config.yaml, summary.json, as_laid.npz)
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from afp_drake.cell.config import planning_pose
+from afp_drake.errors import AfpInputError
+from afp_drake.planning.placement import check_courses
+from afp_drake.sim.as_laid import AS_LAID, load_as_laid
+from afp_drake.sim.config import PlyConfig, SimulationConfig
+from afp_drake.sim.scenario import (
+    _probe_cell,
+    course_names,
+    part_courses,
+    resolve_placement,
+    scenario_paths,
+)
+from afp_drake.studies.ply_plots import ply_figures
+from afp_drake.studies.ply_quality import (
+    Band,
+    Compaction,
+    adjacent_pairs,
+    fibre_angle_deg,
+    pair_gaps,
+    start_end_errors,
+    steering_radius,
+)
+from afp_drake.studies.runner import make_executor, make_point, run_points
+
+
+def parse_courses(text: str, names: list[str]) -> list[str]:
+    """The courses a selection names, in the part's order: "all", or comma-separated
+    names and ranges ("T01-T05,T09"); an error naming what is not a course."""
+    text = (text or "all").strip()
+    if text == "all":
+        return list(names)
+    index = {n: i for i, n in enumerate(names)}
+    span = f"{names[0]}-{names[-1]}" if names else "none"
+    picked = set()
+    for item in (x.strip() for x in text.split(",")):
+        m = re.fullmatch(r"(T\d+)-(T\d+)", item)
+        ends = [m.group(1), m.group(2)] if m else [item]
+        for end in ends:
+            if end not in index:
+                raise AfpInputError(
+                    f"--courses {text}: {end!r} is not a course of the part; its "
+                    f"{len(names)} courses are {span} (use all, names or ranges: T01-T05,T09)"
+                )
+        a, b = index[ends[0]], index[ends[-1]]
+        if b < a:
+            raise AfpInputError(f"--courses {text}: the range {item} runs backwards")
+        picked.update(range(a, b + 1))
+    return [names[i] for i in sorted(picked)]
+
+
+@dataclass
+class PlyPlan:
+    """Where the part goes and which courses are laid: `config` has the placement fixed."""
+
+    config: SimulationConfig
+    courses: list[str]  # laid, in the part's order
+    unreachable: dict[str, str] = field(default_factory=dict)  # course → why
+    placement_line: str = ""
+
+
+def plan_ply(base: SimulationConfig, selection: str = "all") -> PlyPlan:
+    """The ply's courses and one placement for all of them (module doc)."""
+    if base.scenario.name != "part":
+        raise AfpInputError(
+            f"scenario.name = {base.scenario.name!r}: a ply lays a part's own courses "
+            "(scenario part; the bundled blade by default)"
+        )
+    _, courses = part_courses(base)
+    names = parse_courses(selection, [c.name for c in courses])
+    config = copy.deepcopy(base)
+    config.scenario.courses = names
+    config, choice = resolve_placement(config)
+    if choice is not None:
+        problems = choice.problems
+        line = choice.describe()
+    else:
+        mesh, _ = part_courses(config)
+        problems = check_courses(
+            _probe_cell(config),
+            scenario_paths(config),
+            mesh,
+            planning_pose(config.cell),
+            margin=config.trajectory.joint_margin,
+        )
+        p = config.cell.part.placement
+        line = f"placement: p_WP = {p.p_WP} m, rpy {p.rpy_WP_deg}° (as configured)"
+    unreachable = {p.course: p.line() for p in problems}
+    laid = [n for n, _ in course_names(config, courses) if n not in unreachable]
+    return PlyPlan(config, laid, unreachable, line)
+
+
+def course_config(plan: PlyPlan, name: str) -> SimulationConfig:
+    """One course's run: the ply's config laying `name` alone, with the probe on."""
+    config = copy.deepcopy(plan.config)
+    config.scenario.courses = [name]
+    config.scenario.duration = 0.0
+    config.scenario.skip_unreachable = False
+    config.ply.log_compaction = True
+    return config
+
+
+@dataclass
+class PlyResult:
+    """The ply's tables and where they were written."""
+
+    courses: list[dict] = field(default_factory=list)
+    pairs: list[dict] = field(default_factory=list)
+    out_dir: Path | None = None
+    ran: int = 0
+    wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0  # the runs' own CPU time, summed
+    plan: PlyPlan | None = None
+    verdict: dict = field(default_factory=dict)
+
+
+def lay_ply(
+    out: str | Path,
+    base: SimulationConfig,
+    courses: str = "all",
+    workers: int = 2,
+    scheduler: str | None = None,
+    executor: str = "dask",
+    progress: bool = True,
+) -> PlyResult:
+    """Lays the ply's courses (module doc) and writes its report into `out`."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    plan = plan_ply(base, courses)
+    if progress:
+        print(f"ply: {plan.placement_line}", file=sys.stderr)
+        for name, why in plan.unreachable.items():
+            print(f"ply: {name} cannot be laid: {why}", file=sys.stderr)
+    if not plan.courses:
+        raise AfpInputError("ply: none of the courses asked for can be laid at this placement")
+    points = [
+        make_point({"course": name}, course_config(plan, name), f"course {name}", run_id=name)
+        for name in plan.courses
+    ]
+    with make_executor(workers, scheduler, kind=executor) as ex:
+        summaries, ran = run_points(
+            points, out, ex, progress=progress, name="ply", needs=(AS_LAID,)
+        )
+    result = judge_ply(out, plan, summaries)
+    result.ran = ran
+    result.wall_time_s = time.perf_counter() - t0
+    write_ply(result)
+    return result
+
+
+def judge_ply(out: Path, plan: PlyPlan, summaries: dict[str, dict]) -> PlyResult:
+    """The ply's figures from each course's `as_laid.npz` (module doc)."""
+    ply: PlyConfig = plan.config.ply
+    laid: dict[str, Band] = {}
+    planned: dict[str, Band] = {}
+    rows = []
+    for name in plan.courses:
+        summary = summaries.get(name, {})
+        row = {"course": name, "status": "laid"}
+        row["path_rmse_mm"] = 1e3 * float(summary.get("rmse_xyz_m", np.nan))
+        row["force_rmse_pct"] = float(summary.get("force_rmse_pct", np.nan))
+        row["cpu_time_s"] = float(summary.get("cpu_time_s", np.nan))
+        f = out / "runs" / name / AS_LAID
+        if summary.get("error") or not f.exists():
+            row["status"] = "failed: " + str(summary.get("error", "nothing was pressed"))
+            rows.append(row)
+            continue
+        a = load_as_laid(f)
+        width = float(a["band_width"])
+        laid[name] = Band(name, a["centre"], a["normal"], width)
+        planned[name] = Band(name, a["planned_centre"], a["planned_normal"], width)
+        row |= _course_figures(laid[name], planned[name], a, ply)
+        rows.append(row)
+    for name, why in plan.unreachable.items():
+        rows.append({"course": name, "status": "unreachable: " + why})
+    order = {n: i for i, n in enumerate(plan.courses + list(plan.unreachable))}
+    rows.sort(key=lambda r: order[r["course"]])
+    pairs = _pair_rows(planned, laid, ply)
+    result = PlyResult(rows, pairs, out, plan=plan)
+    result.cpu_time_s = float(np.nansum([r.get("cpu_time_s", np.nan) for r in rows]))
+    result.verdict = _verdict(rows, pairs, ply)
+    return result
+
+
+def _course_figures(laid: Band, planned: Band, a: dict, ply: PlyConfig) -> dict:
+    """A course's own figures: start/end, fibre angle, steering, compaction (SI → mm/°)."""
+    out = {"length_m": laid.length, "planned_length_m": planned.length}
+    for k, v in start_end_errors(laid, planned).items():
+        out[k.replace("_m", "_mm")] = 1e3 * v
+    angle = fibre_angle_deg(laid, planned)
+    finite = np.isfinite(angle).any()
+    out["fibre_angle_max_deg"] = float(np.nanmax(np.abs(angle))) if finite else np.nan
+    out["fibre_angle_rms_deg"] = float(np.sqrt(np.nanmean(angle**2))) if finite else np.nan
+    for which, band in (("planned", planned), ("laid", laid)):
+        r = steering_radius(band)
+        out[f"steering_radius_min_{which}_m"] = (
+            float(np.nanmin(r)) if np.isfinite(r).any() else np.inf
+        )
+    if "profiles" in a and len(a["profiles"]):
+        comp = Compaction(a["profiles"], a["profile_s"], a["profile_offsets"])
+        out |= comp.stats(ply.pressure_fraction, ply.min_pressure, ply.band_pct, ply.length_pct)
+        force = np.asarray(a["contact_force"], float)
+        ok = force > 0
+        out["elastic_force_error_pct"] = (
+            float(np.median(np.abs(a["elastic_force"][ok] / force[ok] - 1.0)) * 100)
+            if ok.any()
+            else np.nan
+        )
+    else:
+        out["compaction_stations"] = 0
+        out["compaction_pass"] = False
+    tol = ply.start_end_tolerance
+    out["start_end_pass"] = bool(
+        all(
+            abs(out[f"{e}_{d}_mm"]) <= 1e3 * tol
+            for e in ("start", "end")
+            for d in ("along", "across")
+        )
+    )
+    return out
+
+
+def _pair_rows(planned: dict[str, Band], laid: dict[str, Band], ply: PlyConfig) -> list[dict]:
+    """One row per pair of adjacent courses (adjacent as planned), planned and as laid."""
+    names = list(planned)
+    rows = []
+    for i, j in adjacent_pairs([planned[n] for n in names]):
+        a, b = names[i], names[j]
+        row = {"pair": f"{a}-{b}"}
+        gp, gl = pair_gaps(planned[a], planned[b]), pair_gaps(laid[a], laid[b])
+        for which, g in (("planned", gp), ("laid", gl)):
+            stats = g.stats(ply.gap_tolerance, ply.overlap_tolerance)
+            for k in ("max_gap", "max_overlap", "p05", "p50", "p95"):
+                row[f"{which}_{k}_mm"] = 1e3 * stats.get(f"{k}_m", np.nan)
+            for k in ("side_by_side", "gap_over_tolerance", "overlap_over_tolerance"):
+                row[f"{which}_{k}_m"] = stats.get(f"{k}_m", 0.0)
+        # as laid against as planned, where both were measured: the planned value at
+        # the nearest planned station
+        if len(gl.g) and len(gp.g):
+            _, k = cKDTree(gp.where).query(gl.where)
+            row["laid_minus_planned_max_mm"] = float(1e3 * np.max(np.abs(gl.g - gp.g[k])))
+        else:
+            row["laid_minus_planned_max_mm"] = np.nan
+        row["pass"] = bool(
+            row["laid_gap_over_tolerance_m"] == 0.0 and row["laid_overlap_over_tolerance_m"] == 0.0
+        )
+        rows.append(row)
+    return rows
+
+
+def _verdict(rows: list[dict], pairs: list[dict], ply: PlyConfig) -> dict:
+    laid = [r for r in rows if r["status"] == "laid"]
+    return {
+        "courses_asked": len(rows),
+        "courses_laid": len(laid),
+        "courses_unreachable": sum(r["status"].startswith("unreachable") for r in rows),
+        "courses_failed": sum(r["status"].startswith("failed") for r in rows),
+        "pairs": len(pairs),
+        "pairs_pass": sum(p["pass"] for p in pairs),
+        "start_end_pass": sum(bool(r.get("start_end_pass")) for r in laid),
+        "compaction_pass": sum(bool(r.get("compaction_pass")) for r in laid),
+        "laid_minus_planned_max_mm": float(
+            np.nanmax([p["laid_minus_planned_max_mm"] for p in pairs]) if pairs else np.nan
+        ),
+    }
+
+
+def _write_csv(rows: list[dict], path: Path) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _cell(r.get(k, "")) for k in keys})
+
+
+def _cell(v):
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return v
+
+
+def _f(v, digits=3) -> str:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return "n/a" if not np.isfinite(v) else f"{v:.{digits}g}"
+
+
+def write_ply(result: PlyResult) -> None:
+    """ply.csv, ply_pairs.csv, ply.md and the two figures into the study's folder."""
+    out = result.out_dir
+    _write_csv(result.courses, out / "ply.csv")
+    _write_csv(result.pairs, out / "ply_pairs.csv")
+    figures = ply_figures(result, out)
+    (out / "ply.md").write_text(ply_markdown(result, figures))
+
+
+def ply_markdown(result: PlyResult, figures: list[str]) -> str:
+    ply = result.plan.config.ply
+    v = result.verdict
+    tol = (
+        f"gap ≤ {ply.gap_tolerance * 1e3:g} mm, overlap ≤ {ply.overlap_tolerance * 1e3:g} mm, "
+        f"start/end within {ply.start_end_tolerance * 1e3:g} mm, compaction: ≥ {ply.band_pct:g} % "
+        f"of the band width at ≥ {ply.pressure_fraction:g} × its mean pressure along ≥ "
+        f"{ply.length_pct:g} % of the course"
+    )
+    lines = [
+        "# Ply",
+        "",
+        f"{result.plan.placement_line}",
+        "",
+        f"Courses: {v['courses_laid']} laid of {v['courses_asked']} asked "
+        f"({v['courses_unreachable']} unreachable, {v['courses_failed']} failed). "
+        f"Tolerances: {tol}.",
+        "",
+        f"- adjacent pairs within the gap and overlap tolerances: {v['pairs_pass']} of "
+        f"{v['pairs']}",
+        f"- courses starting and ending within tolerance: {v['start_end_pass']} of "
+        f"{v['courses_laid']}",
+        f"- courses compacted: {v['compaction_pass']} of {v['courses_laid']}",
+        "- as-laid gap against as-planned, largest difference: "
+        f"{_f(v['laid_minus_planned_max_mm'])} mm",
+        f"- wall time {result.wall_time_s / 60:.1f} min ({result.ran} runs now), the runs' CPU "
+        f"{result.cpu_time_s / 60:.1f} min",
+        "",
+        "## Adjacent courses (mm; gap > 0, overlap < 0)",
+        "",
+        "| pair | planned max gap | planned max overlap | laid max gap | laid max overlap | "
+        "laid p05 / p50 / p95 | laid over tolerance (m) | laid − planned max | pass |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in result.pairs:
+        over = p["laid_gap_over_tolerance_m"] + p["laid_overlap_over_tolerance_m"]
+        cells = [
+            p["pair"],
+            _f(p["planned_max_gap_mm"]),
+            _f(p["planned_max_overlap_mm"]),
+            _f(p["laid_max_gap_mm"]),
+            _f(p["laid_max_overlap_mm"]),
+            f"{_f(p['laid_p05_mm'])} / {_f(p['laid_p50_mm'])} / {_f(p['laid_p95_mm'])}",
+            _f(over),
+            _f(p["laid_minus_planned_max_mm"]),
+            "yes" if p["pass"] else "**no**",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## Courses",
+        "",
+        "| course | status | path RMSE mm | force RMSE % | start along / across mm | "
+        "end along / across mm | fibre angle max ° | steering radius min m (planned / laid) | "
+        "compacted width min / median % | compacted length % | pass |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result.courses:
+        if r["status"] != "laid":
+            lines.append(f"| {r['course']} | {r['status']} |  |  |  |  |  |  |  |  | **no** |")
+            continue
+        ok = r.get("start_end_pass") and r.get("compaction_pass")
+        cells = [
+            r["course"],
+            "laid",
+            _f(r["path_rmse_mm"]),
+            _f(r["force_rmse_pct"]),
+            f"{_f(r['start_along_mm'])} / {_f(r['start_across_mm'])}",
+            f"{_f(r['end_along_mm'])} / {_f(r['end_across_mm'])}",
+            _f(r["fibre_angle_max_deg"]),
+            f"{_f(r['steering_radius_min_planned_m'])} / {_f(r['steering_radius_min_laid_m'])}",
+            f"{_f(r.get('compacted_width_min_pct'))} / {_f(r.get('compacted_width_median_pct'))}",
+            _f(r.get("compacted_length_pct")),
+            "yes" if ok else "**no**",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [""] + [f"![{name}]({name})" for name in figures] + [""]
+    return "\n".join(lines)

@@ -1,0 +1,90 @@
+"""The ply's figures (`afp-drake ply`): the ply map and the compaction along each course.
+
+* `ply_map.png`: the skin seen along the approach (−z of the world, the part's z up), each
+  course's band as laid in grey with its planned centre line dotted, and where adjacent
+  bands leave a gap (reds) or overlap (blues), graded by size up to the tolerance.
+* `compaction.png`: the share of each course's band width compacted, along the course,
+  with the bar (`ply.band_pct`) dashed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from afp_drake.sim.as_laid import AS_LAID, load_as_laid  # noqa: E402
+from afp_drake.studies.ply_quality import Band, Compaction, adjacent_pairs, pair_gaps  # noqa: E402
+
+
+def ply_figures(result, out: Path) -> list[str]:
+    """ply_map.png and compaction.png (module doc); the names written."""
+    runs = out / "runs"
+    arrays = {
+        r["course"]: load_as_laid(runs / r["course"] / AS_LAID)
+        for r in result.courses
+        if r["status"] == "laid"
+    }
+    if not arrays:
+        return []
+    ply = result.plan.config.ply
+    names = []
+    fig, ax = plt.subplots(figsize=(9, 7))
+    for name, a in arrays.items():
+        band = Band(name, a["centre"], a["normal"], float(a["band_width"]))
+        lo, hi = band.edges()
+        poly = np.vstack([lo[:, :2], hi[::-1, :2]])
+        ax.fill(poly[:, 0] * 1e3, poly[:, 1] * 1e3, color="0.8", lw=0)
+        ax.plot(a["planned_centre"][:, 0] * 1e3, a["planned_centre"][:, 1] * 1e3, "k:", lw=0.5)
+        mid = band.centre[len(band.centre) // 2]
+        ax.annotate(name, mid[:2] * 1e3, fontsize=6, ha="center")
+    laid = {n: Band(n, a["centre"], a["normal"], float(a["band_width"])) for n, a in arrays.items()}
+    order = list(laid)
+    found = {"gap": ([], []), "overlap": ([], [])}
+    for i, j in adjacent_pairs([laid[n] for n in order]):
+        g = pair_gaps(laid[order[i]], laid[order[j]])
+        for key, k in (("gap", g.g > 0), ("overlap", g.g < 0)):
+            found[key][0].append(g.where[k])
+            found[key][1].append(np.abs(g.g[k]))
+    vmax = max(ply.gap_tolerance, ply.overlap_tolerance) * 1e3
+    for key, cmap in (("gap", "Reds"), ("overlap", "Blues")):
+        where, size = found[key]
+        if not where or not sum(len(w) for w in where):
+            continue
+        where, size = np.vstack(where), np.concatenate(size)
+        sc = ax.scatter(
+            where[:, 0] * 1e3, where[:, 1] * 1e3, c=size * 1e3, cmap=cmap, s=4, vmin=0, vmax=vmax
+        )
+        fig.colorbar(sc, ax=ax, label=f"{key} (mm)", shrink=0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x_W (mm)")
+    ax.set_ylabel("y_W (mm)")
+    ax.set_title(
+        "Ply as laid, seen along the approach (−z): bands grey, planned centre lines dotted"
+    )
+    fig.tight_layout()
+    fig.savefig(out / "ply_map.png", dpi=120)
+    plt.close(fig)
+    names.append("ply_map.png")
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for name, a in arrays.items():
+        if "profiles" not in a or not len(a["profiles"]):
+            continue
+        comp = Compaction(a["profiles"], a["profile_s"], a["profile_offsets"])
+        width = comp.width_pct(ply.pressure_fraction, ply.min_pressure)
+        ax.plot(a["profile_s"] * 1e3, width, lw=0.8, label=name)
+    ax.axhline(ply.band_pct, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("along the course (mm)")
+    ax.set_ylabel("band width compacted (%)")
+    ax.set_ylim(0, 105)
+    if len(arrays) <= 12:
+        ax.legend(fontsize=7, ncol=4)
+    fig.tight_layout()
+    fig.savefig(out / "compaction.png", dpi=120)
+    plt.close(fig)
+    names.append("compaction.png")
+    return names

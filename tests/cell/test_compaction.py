@@ -1,0 +1,56 @@
+"""The pressure across the tow band from the hydroelastic contact surface: a known linear
+field, and the roller pressed on a flat plate at rest."""
+
+import numpy as np
+import pytest
+
+from afp_drake.cell.compaction import band_profile, sample_offsets, surface_triangles
+from afp_drake.cell.press_rig import build_slider_press, make_plate
+
+
+def test_profile_of_a_known_linear_field():
+    # a 40 × 20 mm rectangle in z = 0 (two triangles), p = 1e5 + 2e6 · y Pa
+    v = np.array([[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]])
+    values = 1e5 + 2e6 * v[:, 1]
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    offsets = sample_offsets(0.010, 20)
+    profile, force, centre = band_profile(v, values, tris, [0, 0, 1], [0, 1, 0], offsets)
+    assert centre == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    assert profile == pytest.approx(1e5 + 2e6 * offsets, rel=1e-9)
+    assert force == pytest.approx(1e5 * 0.04 * 0.02, rel=1e-9)  # ∫p dA: the y term is odd
+    # a band wider than the surface: the points past its edges are not pressed
+    wide = sample_offsets(0.030, 30)
+    p_wide, _, _ = band_profile(v, values, tris, [0, 0, 1], [0, 1, 0], wide)
+    assert (p_wide[np.abs(wide) > 0.01] == 0.0).all()
+    assert (p_wide[np.abs(wide) < 0.0099] > 0.0).all()
+
+
+@pytest.fixture(scope="module")
+def pressed(tmp_path_factory):
+    plate = make_plate(tmp_path_factory.mktemp("plate") / "plate.stl")
+    rig = build_slider_press(plate, press_force=10.0)
+    rig.simulator.AdvanceTo(2.0)
+    pc = rig.plant.GetMyContextFromRoot(rig.simulator.get_context())
+    results = rig.plant.get_contact_results_output_port().Eval(pc)
+    assert results.num_hydroelastic_contacts() == 1
+    return results.hydroelastic_contact_info(0)
+
+
+def test_pressure_integrates_to_the_contact_force_at_rest(pressed):
+    vertices, values, tris = surface_triangles(pressed.contact_surface())
+    # the roller's axle is along the rig's y: across the band
+    offsets = sample_offsets(0.010, 20)
+    profile, force, centre = band_profile(vertices, values, tris, [0, 0, 1], [0, 1, 0], offsets)
+    contact = abs(pressed.F_Ac_W().translational()[2])
+    assert contact == pytest.approx(10.0, rel=0.02)
+    # The issue's bar is 1 %; Drake's own surface does not meet it: its pressure integrates
+    # to 1.1-1.2 % more than the force the discrete solver applies, at rest, under every
+    # approximation (lagged, similar, sap, tamsi; measured, docs/ply.md). Held here at
+    # what holds, so that a change in either shows.
+    assert force == pytest.approx(contact, rel=0.015)
+    assert force > contact
+    # the band's 10 mm under the 30 mm roller's middle: pressed all across, evenly
+    assert (profile > 0).all()
+    assert profile.std() / profile.mean() < 0.05
+    assert profile == pytest.approx(profile[::-1], rel=0.05)  # symmetric about the centre
+    assert abs(centre[0]) < 1e-3 and abs(centre[1]) < 1e-3

@@ -1,0 +1,113 @@
+"""A short ply on the bundled blade: two neighbouring courses trimmed to 0.1 m, laid, judged
+and resumed; a course out of reach reported, not run; serial and Dask plies alike."""
+
+import filecmp
+
+import numpy as np
+import pytest
+
+from afp_drake import DATA_DIR
+from afp_drake.sim.resolve import resolve_config
+from afp_drake.studies.ply import course_config, lay_ply, plan_ply
+from afp_drake.studies.ply_quality import Band
+
+SHORT = {
+    "cell.part.stl": str(DATA_DIR / "blade_section.stl"),
+    "cell.part.placement.auto": True,
+    "scenario.course_end_margin": 0.09,  # 0.1 m of each 0.28 m course
+    "trajectory.feed_rate": 0.02,
+}
+
+
+def short_ply_base(**extra):
+    return resolve_config("part", 1, "pid-nn", None, {**SHORT, **extra}).config
+
+
+@pytest.fixture(scope="module")
+def ply(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ply")
+    return lay_ply(out, short_ply_base(), courses="T20-T21", executor="serial", progress=False)
+
+
+def test_a_short_ply_is_laid_and_judged(ply):
+    out = ply.out_dir
+    for name in ("ply.md", "ply.csv", "ply_pairs.csv", "ply_map.png", "compaction.png"):
+        assert (out / name).stat().st_size > 0, name
+    v = ply.verdict
+    assert (v["courses_laid"], v["courses_failed"], v["pairs"]) == (2, 0, 1)
+    # planned edge to edge; laid within 0.5 mm of the plan (the issue's bar) everywhere
+    pair = ply.pairs[0]
+    assert pair["pair"] == "T20-T21"
+    assert pair["planned_max_gap_mm"] < 0.01 and pair["planned_max_overlap_mm"] < 0.01
+    assert 0.0 < pair["laid_minus_planned_max_mm"] < 0.5
+    assert pair["laid_side_by_side_m"] == pytest.approx(0.1, abs=0.01)
+    for row in ply.courses:
+        assert row["status"] == "laid"
+        assert row["length_m"] == pytest.approx(row["planned_length_m"], abs=2e-3)
+        assert row["start_end_pass"], row
+        # 10 N under a 30 mm roller: the 10 mm band pressed evenly all along
+        assert row["compacted_length_pct"] >= 95.0
+        assert row["pressure_cv_median"] < 0.05
+        assert 5e4 < row["pressure_mean_pa"] < 2e5
+        assert row["elastic_force_error_pct"] < 1.5
+        assert row["fibre_angle_max_deg"] < 5.0
+    text = (out / "ply.md").read_text()
+    assert "| T20-T21 |" in text and "![ply_map.png](ply_map.png)" in text
+
+
+def test_as_laid_arrays(ply):
+    with np.load(ply.out_dir / "runs" / "T20" / "as_laid.npz") as a:
+        centre, planned = a["centre"], a["planned_centre"]
+        assert str(a["name"]) == "T20"
+        assert float(a["band_width"]) == pytest.approx(0.010)
+        assert a["profiles"].shape[1] == 20
+        assert len(a["profile_s"]) == len(a["profiles"]) > 100
+        # stations 0.5 mm apart along 0.1 m (the last one where pressing ends), on the
+        # planned course to within a millimetre
+        steps = np.linalg.norm(np.diff(centre, axis=0), axis=1)
+        assert 180 < len(steps) < 220
+        assert steps[:-1].min() >= 0.5e-3 and steps.max() < 0.6e-3
+        dense = Band("plan", planned, a["planned_normal"], 0.01).resampled(1e-4).centre
+        d = np.min(np.linalg.norm(centre[:, None, :] - dense[None, :, :], axis=2), axis=1)
+        assert d.max() < 1e-3
+
+
+def test_a_ply_resumes(ply):
+    before = (ply.out_dir / "ply.csv").read_text()
+    again = lay_ply(
+        ply.out_dir, short_ply_base(), courses="T20-T21", executor="serial", progress=False
+    )
+    assert again.ran == 0
+    assert (ply.out_dir / "ply.csv").read_text().splitlines()[1:] == before.splitlines()[1:]
+
+
+def test_a_course_out_of_reach_is_reported_not_run():
+    base = short_ply_base(
+        **{"cell.part.placement.auto": False, "cell.part.placement.p_WP": [0.62, 0.0, 0.16]}
+    )
+    plan = plan_ply(base, "T01,T20,T41")
+    assert plan.unreachable, "placed 0.62 m out, some course is out of reach"
+    for name, why in plan.unreachable.items():
+        assert name in why and "s =" in why
+    assert set(plan.courses) | set(plan.unreachable) == {"T01", "T20", "T41"}
+    one = course_config(plan, "T20")
+    assert one.scenario.courses == ["T20"] and one.ply.log_compaction
+    assert one.cell.part.placement.p_WP == [0.62, 0.0, 0.16]
+
+
+@pytest.mark.slow
+def test_serial_and_dask_plies_write_the_same_files(tmp_path):
+    base = short_ply_base()
+    a = lay_ply(tmp_path / "serial", base, "T20-T22", executor="serial", progress=False)
+    b = lay_ply(tmp_path / "dask", base, "T20-T22", workers=2, progress=False)
+    assert a.verdict == b.verdict
+    for name in ("ply_pairs.csv",):
+        assert filecmp.cmp(tmp_path / "serial" / name, tmp_path / "dask" / name, shallow=False)
+    rows_a = [{k: v for k, v in r.items() if k != "cpu_time_s"} for r in a.courses]
+    rows_b = [{k: v for k, v in r.items() if k != "cpu_time_s"} for r in b.courses]
+    assert rows_a == rows_b
+    for course in ("T20", "T21", "T22"):
+        x = np.load(tmp_path / "serial" / "runs" / course / "as_laid.npz")
+        y = np.load(tmp_path / "dask" / "runs" / course / "as_laid.npz")
+        for key in x.files:
+            assert np.array_equal(x[key], y[key]), (course, key)
