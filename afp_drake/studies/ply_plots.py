@@ -3,8 +3,8 @@
 * `ply_map.png`: the skin seen along the approach (−z of the world, the part's z up), each
   course's band as laid in grey with its planned centre line dotted, and where adjacent
   bands leave a gap (reds) or overlap (blues), graded by size up to the tolerance.
-* `compaction.png`: the share of each course's band width compacted, along the course,
-  with the bar (`ply.band_pct`) dashed.
+* `compaction.png`: along each course, the band's mean pressure with its spread across the
+  band, and the share of the band width compacted with the bar (`ply.band_pct`) dashed.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def ply_figures(result, out: Path) -> list[str]:
     for i, j in adjacent_pairs([laid[n] for n in order]):
         g = pair_gaps(laid[order[i]], laid[order[j]])
         for key, k in (("gap", g.g > 0), ("overlap", g.g < 0)):
-            found[key][0].append(g.where[k])
+            found[key][0].append(g.between[k])
             found[key][1].append(np.abs(g.g[k]))
     vmax = max(ply.gap_tolerance, ply.overlap_tolerance) * 1e3
     for key, cmap in (("gap", "Reds"), ("overlap", "Blues")):
@@ -57,7 +57,13 @@ def ply_figures(result, out: Path) -> list[str]:
             continue
         where, size = np.vstack(where), np.concatenate(size)
         sc = ax.scatter(
-            where[:, 0] * 1e3, where[:, 1] * 1e3, c=size * 1e3, cmap=cmap, s=4, vmin=0, vmax=vmax
+            where[:, 0] * 1e3,
+            where[:, 1] * 1e3,
+            c=size * 1e3,
+            cmap=cmap,
+            s=2 + 30 * np.minimum(size * 1e3 / vmax, 1.0),
+            vmin=0,
+            vmax=vmax,
         )
         fig.colorbar(sc, ax=ax, label=f"{key} (mm)", shrink=0.6)
     ax.set_aspect("equal")
@@ -70,19 +76,25 @@ def ply_figures(result, out: Path) -> list[str]:
     fig.savefig(out / "ply_map.png", dpi=120)
     plt.close(fig)
     names.append("ply_map.png")
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, (top, ax) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for name, a in arrays.items():
         if "profiles" not in a or not len(a["profiles"]):
             continue
         comp = Compaction(a["profiles"], a["profile_s"], a["profile_offsets"])
         width = comp.width_pct(ply.pressure_fraction, ply.min_pressure)
-        ax.plot(a["profile_s"] * 1e3, width, lw=0.8, label=name)
+        p = np.asarray(a["profiles"]) / 1e3
+        (line,) = top.plot(a["profile_s"] * 1e3, p.mean(axis=1), lw=0.8, label=name)
+        top.fill_between(
+            a["profile_s"] * 1e3, p.min(axis=1), p.max(axis=1), color=line.get_color(), alpha=0.2
+        )
+        ax.plot(a["profile_s"] * 1e3, width, lw=0.8, color=line.get_color())
+    top.set_ylabel("band pressure (kPa):\nmean, min–max across")
     ax.axhline(ply.band_pct, color="k", ls="--", lw=0.8)
     ax.set_xlabel("along the course (mm)")
     ax.set_ylabel("band width compacted (%)")
     ax.set_ylim(0, 105)
     if len(arrays) <= 12:
-        ax.legend(fontsize=7, ncol=4)
+        top.legend(fontsize=7, ncol=4)
     fig.tight_layout()
     fig.savefig(out / "compaction.png", dpi=120)
     plt.close(fig)

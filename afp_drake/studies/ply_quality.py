@@ -129,6 +129,7 @@ class PairGaps:
     g: np.ndarray  # m, signed: gap > 0, overlap < 0
     length: np.ndarray  # m of course each value stands for
     where: np.ndarray  # N×3, the stations (W)
+    between: np.ndarray  # N×3, midway from each station to the other's centre line (W)
 
     def stats(self, gap_tolerance: float, overlap_tolerance: float) -> dict:
         """max gap and overlap (≥ 0), percentiles of the signed value, side-by-side
@@ -152,14 +153,24 @@ class PairGaps:
 def pair_gaps(a: Band, b: Band) -> PairGaps:
     """The signed gap between two adjacent bands at every station of both (module doc)."""
     half = 0.5 * (a.width + b.width)
-    g, length, where = [], [], []
+    g, length, where, between = [], [], [], []
     for one, other in ((a, b), (b, a)):
         d = _distances_to(one.centre, other.centre)
         ok = np.isfinite(d)
         g.append(d[ok] - half)
         length.append(_segment_lengths(one.s)[ok])
         where.append(one.centre[ok])
-    return PairGaps(a.name, b.name, np.concatenate(g), np.concatenate(length), np.vstack(where))
+        dense = other.resampled(1e-4).centre  # the nearest point, to 0.1 mm, for the map
+        _, k = cKDTree(dense).query(one.centre[ok])
+        between.append(0.5 * (one.centre[ok] + dense[k]))
+    return PairGaps(
+        a.name,
+        b.name,
+        np.concatenate(g),
+        np.concatenate(length),
+        np.vstack(where),
+        np.vstack(between),
+    )
 
 
 def adjacent_pairs(bands: list[Band], reach: float = 1.5) -> list[tuple[int, int]]:
