@@ -3,10 +3,13 @@
 Drake's hydroelastic contact between the compliant roller and the rigid part is a contact
 surface (polygons, in world) carrying the pressure field e (Pa), linear on each polygon.
 Where the tow is compacted is the band: `band_width` wide (the tows of one course side by
-side, 10 mm by default: the planner's spacing), centred on the contact patch's centroid
-(the as-laid centre line: the contact surface's area centroid) and running across the
-feed, along the task frame's y_T (the planned course's lateral direction, T = [feed,
-lateral, into the part]). The probe samples
+side, 10 mm by default: the planner's spacing), running across the feed along the task
+frame's y_T (the planned course's lateral direction, T = [feed, lateral, into the part]),
+centred where the tow is: the head feeds it to the roller's middle, so the band's centre
+is the contact surface's area centroid (the contact patch's) moved across the feed to the
+roller's mid-plane, the contact frame C's lateral position. The two coincide while the
+whole roller width presses evenly; where the roller overhangs the part's edge, or tilts,
+the pressure centroid moves off the tow's centre and the band's far side shows it. The probe samples
 the pressure at `bins` points evenly spaced across the band, on the contact surface: each
 point is found in the surface's triangle it lies over, seen along the part's normal (each
 polygon cut into a fan of triangles, which carries its linear field exactly), and e is
@@ -56,12 +59,12 @@ class CompactionProbe(LeafSystem):
         contact_results (abstract): the plant's ContactResults.
         normal_W (3): the part's outward unit normal at the desired contact point.
         R_WT (9, row-major): the desired task frame T = [feed, lateral, into the part].
+        p_WC (3): the roller contact frame C's position (on the roller's mid-plane), m.
     Output ports:
         profile (bins + 5): the pressures at the `bins` sample points across the band
             (Pa, from y_T's negative side to its positive side), the contact surface's
-            elastic normal force along normal_W (N), the band's centre (m, W: the
-            surfaces' area centroid, ContactPatch's p_contact_W for one contact) and
-            1.0 if the roller touches the part (else 0.0, and the rest zero).
+            elastic normal force along normal_W (N), the band's centre (m, W; module
+            doc) and 1.0 if the roller touches the part (else 0.0, and the rest zero).
     No state.
     """
 
@@ -89,6 +92,7 @@ class CompactionProbe(LeafSystem):
         )
         self._normal = self.DeclareVectorInputPort("normal_W", 3)
         self._R_WT = self.DeclareVectorInputPort("R_WT", 9)
+        self._p_WC = self.DeclareVectorInputPort("p_WC", 3)
         self.DeclareVectorOutputPort("profile", profile_size(bins), self._calc)
 
     def _surfaces(self, results):
@@ -129,6 +133,15 @@ def _joined(meshes):
     )
 
 
+def band_centre(centroid, p_mid_W, lateral_W):
+    """The band's centre: `centroid` moved along the unit `lateral_W` to the roller's
+    mid-plane through `p_mid_W` (rows of points, or one)."""
+    centroid = np.asarray(centroid, dtype=float)
+    lateral = np.asarray(lateral_W, dtype=float)
+    shift = np.sum((np.asarray(p_mid_W, dtype=float) - centroid) * lateral, axis=-1)
+    return centroid + np.asarray(shift)[..., None] * lateral
+
+
 def surface_triangles(surface):
     """A ContactSurface as triangles: its vertices (V×3, W), the pressure at each (V, Pa)
     and triangles (T×3 vertex indices): a triangle mesh as it is, each polygon of a
@@ -152,14 +165,15 @@ def surface_triangles(surface):
     return vertices, values, tris
 
 
-def band_profile(vertices, values, triangles, normal_W, lateral_W, offsets):
+def band_profile(vertices, values, triangles, normal_W, lateral_W, offsets, p_mid_W=None):
     """The pressure at the sample points across the band, the elastic normal force and
-    the band centre (the surface's area centroid, as the contact patch's), from a
-    contact surface as triangles (`surface_triangles`).
+    the band centre, from a contact surface as triangles (`surface_triangles`).
 
     normal_W: the part's outward normal (the force is taken along it, positive pressing);
     lateral_W: the band's across direction (projected onto the tangent plane here);
-    offsets: the sample points' distances from the centre along it (m).
+    offsets: the sample points' distances from the centre along it (m);
+    p_mid_W: a point of the roller's mid-plane (C): the band's centre is the surface's
+        area centroid moved along the lateral direction to its plane (None: the centroid).
 
     Each sample point is found in the triangle it lies over, seen along the normal (the
     contact surface is a graph over the tangent plane: a patch a few millimetres long on a
@@ -176,6 +190,8 @@ def band_profile(vertices, values, triangles, normal_W, lateral_W, offsets):
     force = float(0.5 * np.sum(mean_p * np.abs(cross @ n)))
     centroids = (a + b + c) / 3.0
     centre = (area2 @ centroids) / area2.sum()
+    if p_mid_W is not None:
+        centre = band_centre(centre, p_mid_W, lat)
     # the triangles in the tangent plane's coordinates (feed, lateral) about the centre
     basis = np.column_stack([feed, lat])
     A, B, C = ((x - centre) @ basis for x in (a, b, c))

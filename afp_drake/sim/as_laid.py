@@ -4,15 +4,20 @@ across the band, saved as `as_laid.npz` in the run's folder (with `ply.log_compa
 The tow is laid where the roller presses: from the first to the last log sample, while
 force control is armed (the landing, the course and its unload), at which the contact
 force the part feels is at least `PRESSED_FRACTION` of f_d. Over that stretch the
-centre line is the contact patch's centroid (`p_contact_W`), kept every
-`STATION_SPACING_M` of its travel; the normal at each station is the part's outward
+centre line is where the tow is: the head feeds it to the roller's middle, so it is the
+contact patch's centroid (`p_contact_W`) moved across the feed (along the task frame's
+y_T) to the roller's mid-plane, the contact frame C's lateral position (`p_WC`); the two
+coincide while the whole roller width presses evenly, and part where the roller
+overhangs the part's edge or tilts (`patch_centroid` keeps the centroid). A station is
+kept every `STATION_SPACING_M` of travel; the normal at each is the part's outward
 normal at the reference's contact point (as placed in the plant). The planned course is
 the reference's path (`CoursePath`, as placed). The compaction profiles are the
 CompactionProbe's samples (at the diagnostics period) over the same stretch.
 
 Arrays (SI units, world frame W):
     name (str), band_width, f_d;
-    centre, normal (N×3): the as-laid stations;
+    centre, normal (N×3): the as-laid stations; patch_centroid (N×3): the contact
+    patch's centroid there;
     t (N): their times;
     planned_centre, planned_normal (M×3): the planned course, as placed;
     profiles (K×bins, Pa), profile_s (K, m along the as-laid line), profile_offsets (bins,
@@ -25,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from afp_drake.cell.compaction import sample_offsets
+from afp_drake.cell.compaction import band_centre, sample_offsets
 from afp_drake.planning.task_frame import TASK_FRAME_SLICES
 from afp_drake.sim.log_signals import DIAGNOSTICS_EVERY
 
@@ -91,8 +96,10 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
         frame[:, TASK_FRAME_SLICES["p_WC_desired"]],
         frame[:, TASK_FRAME_SLICES["normal_W"]],
     )
-    centre = log["p_contact_W"][span]
-    keep = span[_thin(centre, STATION_SPACING_M)]
+    R = frame[:, TASK_FRAME_SLICES["R_WT"]]
+    lateral = R[:, [1, 4, 7]]  # y_T, row-major R_WT's second column
+    centre_all = band_centre(log["p_contact_W"][span], log["p_WC"][span], lateral[span])
+    keep = span[_thin(centre_all, STATION_SPACING_M)]
     planned_centre, planned_normal = as_placed_course(handles, path.points_W, path.normals_W)
     ply = config.ply
     width = ply.band_width(config.scenario.toolpaths.spacing)
@@ -101,7 +108,8 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
         "band_width": np.array(width),
         "f_d": np.array(f_d),
         "t": log["t"][keep],
-        "centre": log["p_contact_W"][keep],
+        "centre": centre_all[np.searchsorted(span, keep)],
+        "patch_centroid": log["p_contact_W"][keep],
         "normal": normal[keep],
         "planned_centre": planned_centre,
         "planned_normal": planned_normal,
@@ -113,7 +121,7 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
         # the probe's own samples: every diagnostics period (held in between on the log)
         k = span[(span % DIAGNOSTICS_EVERY == 0) & (prof[span, bins + 4] > 0.5)]
         arc = np.concatenate(
-            [[0.0], np.cumsum(np.linalg.norm(np.diff(log["p_contact_W"][span], axis=0), axis=1))]
+            [[0.0], np.cumsum(np.linalg.norm(np.diff(centre_all, axis=0), axis=1))]
         )
         out["profiles"] = prof[k, :bins]
         out["profile_s"] = np.interp(k, span, arc)

@@ -217,6 +217,7 @@ def _add_sensing(
         )
         builder.Connect(refs.frame["normal_W"], probe.GetInputPort("normal_W"))
         builder.Connect(refs.frame["R_WT"], probe.GetInputPort("R_WT"))
+        builder.Connect(kin.GetOutputPort("p_WC"), probe.GetInputPort("p_WC"))
         systems["compaction"] = probe
     return systems
 

@@ -54,3 +54,20 @@ def test_pressure_integrates_to_the_contact_force_at_rest(pressed):
     assert profile.std() / profile.mean() < 0.05
     assert profile == pytest.approx(profile[::-1], rel=0.05)  # symmetric about the centre
     assert abs(centre[0]) < 1e-3 and abs(centre[1]) < 1e-3
+
+
+def test_the_band_is_centred_on_the_roller_mid_plane_not_the_pressure_centroid():
+    # the part's edge at y = +10 mm: the surface ends there; the roller's middle is 8 mm
+    # across, so the band (10 mm) reaches 3 mm past the edge, where nothing is pressed
+    v = np.array([[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]])
+    values = np.full(4, 1e5)
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    offsets = sample_offsets(0.010, 20)
+    mid = [0.0, 0.008, -0.0005]  # C sits inside the part by the roller's compression
+    profile, _, centre = band_profile(v, values, tris, [0, 0, 1], [0, 1, 0], offsets, mid)
+    assert centre == pytest.approx([0.0, 0.008, 0.0], abs=1e-12)  # on the surface, moved across
+    pressed = 0.008 + offsets <= 0.01
+    assert (profile[pressed] == pytest.approx(1e5)) and (profile[~pressed] == 0.0).all()
+    assert pressed.sum() == 14  # 7 mm of the 10 mm band on the part
+    without, _, at = band_profile(v, values, tris, [0, 0, 1], [0, 1, 0], offsets)
+    assert at[1] == pytest.approx(0.0, abs=1e-12) and (without > 0).all()
