@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 # The quick suite's worker processes (pytest-xdist; one test file per worker at a time).
 TEST_WORKERS ?= 2
 
-.PHONY: demo test test-slow lint format bench reproduce reproduce-real robustness window notebook mutate constraints clean
+.PHONY: demo test test-slow lint format bench reproduce reproduce-real robustness window ply notebook mutate constraints clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -71,6 +71,12 @@ window: $(STAMP)
 		$(BIN)/afp-drake sweep --scenario II --test 3 --controller $$c --cell real \
 			--config results/commission-real/identified.yaml --set commission.enabled=false \
 			$(WINDOW_GRID) --out results/window-real-$$c || exit 1; done
+
+# The bundled blade's whole ply (docs/ply.md, README "Results"): its 41 courses laid by PID/PI + NN
+# and by PID/PI, each course its own run on Dask, and judged as laid (~40 min each here).
+ply: $(STAMP)
+	for c in pid-nn pid; do \
+		$(BIN)/afp-drake ply --controller $$c --out results/ply-$$c --workers 2 || exit 1; done
 
 # Refresh constraints.txt (the tested versions make and CI install): a fresh venv with the
 # newest releases pyproject.toml admits, frozen. Run `make test` on the result before committing.

@@ -110,7 +110,9 @@ class CompactionProbe(LeafSystem):
         R = np.asarray(self._R_WT.Eval(context)).reshape(3, 3)  # row-major
         meshes = [surface_triangles(s) for s in self._surfaces(self._results.Eval(context))]
         if meshes:
-            profile, force, centre = band_profile(*_joined(meshes), normal, R[:, 1], self._offsets)
+            profile, force, centre = band_profile(
+                *_joined(meshes), normal, R[:, 1], self._offsets, self._p_WC.Eval(context)
+            )
             out[: self._bins] = profile
             out[self._bins] = force
             out[self._bins + 1 : self._bins + 4] = centre

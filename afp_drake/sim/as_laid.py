@@ -21,7 +21,8 @@ Arrays (SI units, world frame W):
     t (N): their times;
     planned_centre, planned_normal (M×3): the planned course, as placed;
     profiles (K×bins, Pa), profile_s (K, m along the as-laid line), profile_offsets (bins,
-    m across the band), elastic_force (K, N), contact_force (K, N): the profile samples.
+    m across the band), profile_centre (K×3, m: the band's centre the probe sampled
+    about), elastic_force (K, N), contact_force (K, N): the profile samples.
 """
 
 from __future__ import annotations
@@ -126,6 +127,7 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
         out["profiles"] = prof[k, :bins]
         out["profile_s"] = np.interp(k, span, arc)
         out["elastic_force"] = prof[k, bins]
+        out["profile_centre"] = prof[k, bins + 1 : bins + 4]
         out["contact_force"] = log["contact_normal_force"][k, 0]
     return out
 

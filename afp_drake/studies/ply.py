@@ -160,8 +160,10 @@ def lay_ply(
     scheduler: str | None = None,
     executor: str = "dask",
     progress: bool = True,
+    keep_logs: bool = False,
 ) -> PlyResult:
-    """Lays the ply's courses (module doc) and writes its report into `out`."""
+    """Lays the ply's courses (module doc) and writes its report into `out` (each run's
+    log.npz too with `keep_logs`)."""
     t0 = time.perf_counter()
     out = Path(out)
     plan = plan_ply(base, courses)
@@ -177,7 +179,7 @@ def lay_ply(
     ]
     with make_executor(workers, scheduler, kind=executor) as ex:
         summaries, ran = run_points(
-            points, out, ex, progress=progress, name="ply", needs=(AS_LAID,)
+            points, out, ex, keep_logs, progress=progress, name="ply", needs=(AS_LAID,)
         )
     result = judge_ply(out, plan, summaries)
     result.ran = ran

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from afp_drake import DATA_DIR
+from afp_drake.cell.compaction import band_centre
+from afp_drake.sim.log_signals import DIAGNOSTICS_EVERY
 from afp_drake.sim.resolve import resolve_config
 from afp_drake.studies.ply import course_config, lay_ply, plan_ply
 from afp_drake.studies.ply_quality import Band
@@ -26,7 +28,9 @@ def short_ply_base(**extra):
 @pytest.fixture(scope="module")
 def ply(tmp_path_factory):
     out = tmp_path_factory.mktemp("ply")
-    return lay_ply(out, short_ply_base(), courses="T20-T21", executor="serial", progress=False)
+    return lay_ply(
+        out, short_ply_base(), "T20-T21", executor="serial", progress=False, keep_logs=True
+    )
 
 
 def test_a_short_ply_is_laid_and_judged(ply):
@@ -67,9 +71,29 @@ def test_as_laid_arrays(ply):
         steps = np.linalg.norm(np.diff(centre, axis=0), axis=1)
         assert 180 < len(steps) < 220
         assert steps[:-1].min() >= 0.5e-3 and steps.max() < 0.6e-3
+        # the probe sampled about the same centre line (the roller's mid-plane)
+        t_profile = np.interp(a["profile_s"], np.r_[0, np.cumsum(steps)], a["t"])
+        assert len(t_profile) == len(a["profile_centre"])
+        d_mid = np.min(
+            np.linalg.norm(a["profile_centre"][:, None, :] - centre[None, :, :], axis=2), axis=1
+        )
+        assert np.median(d_mid) < 0.3e-3  # within a station's spacing
         dense = Band("plan", planned, a["planned_normal"], 0.01).resampled(1e-4).centre
         d = np.min(np.linalg.norm(centre[:, None, :] - dense[None, :, :], axis=2), axis=1)
         assert d.max() < 1e-3
+
+
+def test_the_probe_samples_about_the_roller_mid_plane(ply):
+    with np.load(ply.out_dir / "runs" / "T21" / "log.npz") as log:
+        prof, t = log["compaction"], log["t"]
+        k = np.flatnonzero((np.arange(len(t)) % DIAGNOSTICS_EVERY == 0) & (prof[:, 24] > 0.5))
+        assert len(k) > 500
+        lateral = log["task_frame"][k][:, [7, 10, 13]]  # R_WT (row-major) column y_T
+        expected = band_centre(log["p_contact_W"][k], log["p_WC"][k], lateral)
+        assert np.abs(prof[k, 21:24] - expected).max() < 1e-9
+        # and the as-laid centre line is on the same plane: C's lateral position
+        shift = np.sum((log["p_WC"][k] - prof[k, 21:24]) * lateral, axis=1)
+        assert np.abs(shift).max() < 1e-9
 
 
 def test_a_ply_resumes(ply):
