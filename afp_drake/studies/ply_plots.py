@@ -1,8 +1,9 @@
 """The ply's figures (`afp-drake ply`): the ply map and the compaction along each course.
 
 * `ply_map.png`: the skin seen along the approach (−z of the world, the part's z up), each
-  course's band as laid in grey with its planned centre line dotted, and where adjacent
-  bands leave a gap (reds) or overlap (blues), graded by size up to the tolerance.
+  course's band as laid in grey with its planned centre line dotted, where adjacent
+  bands leave a gap (reds) or overlap (blues), graded by size up to the tolerance, and
+  where a band is under-compacted (orange: each probe sample point under the threshold).
 * `compaction.png`: along each course, the band's mean pressure with its spread across the
   band, and the share of the band width compacted with the bar (`ply.band_pct`) dashed.
 """
@@ -16,9 +17,32 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
 
 from afp_drake.sim.as_laid import AS_LAID, load_as_laid  # noqa: E402
 from afp_drake.studies.ply_quality import Band, Compaction, adjacent_pairs, pair_gaps  # noqa: E402
+
+
+def _under_compacted(arrays: dict, laid: dict, ply) -> np.ndarray:
+    """Where across each band the pressure is under the compaction threshold (N×3, W):
+    each such sample point at its place, the probe's band centre plus its offset along
+    the band's lateral direction there."""
+    points = []
+    for name, a in arrays.items():
+        if "profiles" not in a or not len(a["profiles"]) or "profile_centre" not in a:
+            continue
+        p = np.asarray(a["profiles"], dtype=float)
+        threshold = np.maximum(ply.pressure_fraction * p.mean(axis=1), ply.min_pressure)
+        weak = ~((p >= threshold[:, None]) & (p > 0))
+        if not weak.any():
+            continue
+        band = laid[name]
+        _, k = cKDTree(band.centre).query(a["profile_centre"])
+        lateral = band.lateral()[k]
+        rows, cols = np.nonzero(weak)
+        offsets = np.asarray(a["profile_offsets"])[cols]
+        points.append(a["profile_centre"][rows] + offsets[:, None] * lateral[rows])
+    return np.vstack(points) if points else np.zeros((0, 3))
 
 
 def ply_figures(result, out: Path) -> list[str]:
@@ -33,23 +57,36 @@ def ply_figures(result, out: Path) -> list[str]:
         return []
     ply = result.plan.config.ply
     names = []
-    fig, ax = plt.subplots(figsize=(9, 7))
-    for name, a in arrays.items():
-        band = Band(name, a["centre"], a["normal"], float(a["band_width"]))
-        lo, hi = band.edges()
-        poly = np.vstack([lo[:, :2], hi[::-1, :2]])
-        ax.fill(poly[:, 0] * 1e3, poly[:, 1] * 1e3, color="0.8", lw=0)
-        ax.plot(a["planned_centre"][:, 0] * 1e3, a["planned_centre"][:, 1] * 1e3, "k:", lw=0.5)
-        mid = band.centre[len(band.centre) // 2]
-        ax.annotate(name, mid[:2] * 1e3, fontsize=6, ha="center")
+    fig, ax = plt.subplots(figsize=(12, 6))
     laid = {n: Band(n, a["centre"], a["normal"], float(a["band_width"])) for n, a in arrays.items()}
     order = list(laid)
+    for k, (name, band) in enumerate(laid.items()):
+        lo, hi = band.edges()
+        poly = np.vstack([lo[:, :2], hi[::-1, :2]])
+        ax.fill(poly[:, 0] * 1e3, poly[:, 1] * 1e3, color="0.82", lw=0)
+        planned = arrays[name]["planned_centre"]
+        ax.plot(planned[:, 0] * 1e3, planned[:, 1] * 1e3, "k:", lw=0.4)
+        if k % 5 == 0 or k == len(laid) - 1:  # every fifth course named
+            end = band.centre[-1]
+            ax.annotate(name, end[:2] * 1e3, fontsize=7, ha="center", va="bottom")
     found = {"gap": ([], []), "overlap": ([], [])}
     for i, j in adjacent_pairs([laid[n] for n in order]):
         g = pair_gaps(laid[order[i]], laid[order[j]])
         for key, k in (("gap", g.g > 0), ("overlap", g.g < 0)):
             found[key][0].append(g.between[k])
             found[key][1].append(np.abs(g.g[k]))
+    weak = _under_compacted(arrays, laid, ply)
+    if len(weak):
+        ax.scatter(
+            weak[:, 0] * 1e3,
+            weak[:, 1] * 1e3,
+            s=3,
+            marker="s",
+            color="orange",
+            lw=0,
+            label="band under-compacted (below ply.pressure_fraction of its mean)",
+        )
+        ax.legend(loc="lower left", fontsize=7, markerscale=3)
     vmax = max(ply.gap_tolerance, ply.overlap_tolerance) * 1e3
     for key, cmap in (("gap", "Reds"), ("overlap", "Blues")):
         where, size = found[key]
@@ -65,15 +102,15 @@ def ply_figures(result, out: Path) -> list[str]:
             vmin=0,
             vmax=vmax,
         )
-        fig.colorbar(sc, ax=ax, label=f"{key} (mm)", shrink=0.6)
+        fig.colorbar(sc, ax=ax, label=f"{key} (mm, up to the tolerance)", shrink=0.5, pad=0.02)
     ax.set_aspect("equal")
     ax.set_xlabel("x_W (mm)")
     ax.set_ylabel("y_W (mm)")
     ax.set_title(
-        "Ply as laid, seen along the approach (−z): bands grey, planned centre lines dotted"
+        "The ply as laid, seen along the approach (bands grey, planned centre lines dotted)",
+        fontsize=10,
     )
-    fig.tight_layout()
-    fig.savefig(out / "ply_map.png", dpi=120)
+    fig.savefig(out / "ply_map.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
     names.append("ply_map.png")
     fig, (top, ax) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
