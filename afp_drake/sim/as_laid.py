@@ -12,7 +12,8 @@ overhangs the part's edge or tilts (`patch_centroid` keeps the centroid). A stat
 kept every `STATION_SPACING_M` of travel; the normal at each is the part's outward
 normal at the reference's contact point (as placed in the plant). The planned course is
 the reference's path (`CoursePath`, as placed). The compaction profiles are the
-CompactionProbe's samples (at the diagnostics period) over the same stretch.
+CompactionProbe's samples (at the diagnostics period) from the first to the last pressed
+sample: one where the roller lifts off along the course counts, unpressed.
 
 Arrays (SI units, world frame W):
     name (str), band_width, f_d;
@@ -20,8 +21,9 @@ Arrays (SI units, world frame W):
     patch's centroid there;
     t (N): their times;
     planned_centre, planned_normal (M×3): the planned course, as placed;
-    profiles (K×bins, Pa), profile_s (K, m along the as-laid line), profile_offsets (bins,
-    m across the band), profile_centre (K×3, m: the band's centre the probe sampled
+    profiles (K×bins, Pa; each row from −l to +l, l = n × t the band's lateral as
+    `studies.ply_quality.Band` has it), profile_s (K, m along the as-laid line),
+    profile_offsets (bins, m across the band), profile_centre (K×3, m: the band's centre the probe sampled
     about), elastic_force (K, N), contact_force (K, N): the profile samples.
 """
 
@@ -90,16 +92,17 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
     idx = np.flatnonzero(pressed)
     if len(idx) < 2:
         return None
-    span = np.arange(idx[0], idx[-1] + 1)
-    span = span[pressed[span]]
-    p_desired, normal = as_placed_course(
+    whole = np.arange(idx[0], idx[-1] + 1)  # first to last pressed sample
+    span = whole[pressed[whole]]  # the stations: where it presses
+    _, normal = as_placed_course(
         handles,
         frame[:, TASK_FRAME_SLICES["p_WC_desired"]],
         frame[:, TASK_FRAME_SLICES["normal_W"]],
     )
     R = frame[:, TASK_FRAME_SLICES["R_WT"]]
     lateral = R[:, [1, 4, 7]]  # y_T, row-major R_WT's second column
-    centre_all = band_centre(log["p_contact_W"][span], log["p_WC"][span], lateral[span])
+    centre_whole = band_centre(log["p_contact_W"][whole], log["p_WC"][whole], lateral[whole])
+    centre_all = centre_whole[pressed[whole]]
     keep = span[_thin(centre_all, STATION_SPACING_M)]
     planned_centre, planned_normal = as_placed_course(handles, path.points_W, path.normals_W)
     ply = config.ply
@@ -119,15 +122,28 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
     if "compaction" in log:
         bins = ply.profile_bins
         prof = log["compaction"]
-        # the probe's own samples: every diagnostics period (held in between on the log)
-        k = span[(span % DIAGNOSTICS_EVERY == 0) & (prof[span, bins + 4] > 0.5)]
+        # the probe's own samples (every diagnostics period; held in between on the log)
+        # from the first to the last pressed sample: one that does not press (a lift-off
+        # along the course) counts, unpressed
+        k = whole[whole % DIAGNOSTICS_EVERY == 0]
         arc = np.concatenate(
-            [[0.0], np.cumsum(np.linalg.norm(np.diff(centre_all, axis=0), axis=1))]
+            [[0.0], np.cumsum(np.linalg.norm(np.diff(centre_whole, axis=0), axis=1))]
         )
-        out["profiles"] = prof[k, :bins]
-        out["profile_s"] = np.interp(k, span, arc)
+        profiles = prof[k, :bins].copy()
+        # the probe samples along y_T, which is −(n × t) or, with the wrist turned
+        # (flip_yaw), +(n × t): each row put along the band's own lateral n × t
+        travel = np.gradient(centre_whole, axis=0)[k - whole[0]]
+        n_x_t = np.cross(normal[k], travel)
+        turned = np.sum(n_x_t * lateral[k], axis=1) < 0
+        profiles[turned] = profiles[turned, ::-1]
+        out["profiles"] = profiles
+        out["profile_s"] = arc[k - whole[0]]
         out["elastic_force"] = prof[k, bins]
-        out["profile_centre"] = prof[k, bins + 1 : bins + 4]
+        out["profile_centre"] = np.where(
+            prof[k, bins + 4 : bins + 5] > 0.5,
+            prof[k, bins + 1 : bins + 4],
+            centre_whole[k - whole[0]],
+        )
         out["contact_force"] = log["contact_normal_force"][k, 0]
     return out
 

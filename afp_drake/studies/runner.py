@@ -63,6 +63,8 @@ def run_point(config_yaml: str, run_dir: str, keep_logs: bool, figures: bool = F
     {"error": …} when it fails; never raises."""
     out = Path(run_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in ("summary.json", "as_laid.npz"):  # an earlier run's, of another config
+        (out / stale).unlink(missing_ok=True)
     (out / "config.yaml").write_text(config_yaml)
     t0 = time.perf_counter()
     try:
