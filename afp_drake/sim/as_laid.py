@@ -23,8 +23,8 @@ Arrays (SI units, world frame W):
     planned_centre, planned_normal (M×3): the planned course, as placed;
     profiles (K×bins, Pa; each row from −l to +l, l = n × t the band's lateral as
     `studies.ply_quality.Band` has it), profile_s (K, m along the as-laid line),
-    profile_offsets (bins, m across the band), profile_centre (K×3, m: the band's centre the probe sampled
-    about), elastic_force (K, N), contact_force (K, N): the profile samples.
+    profile_offsets (bins, m across the band), profile_centre (K×3, m: the band's centre
+    the probe sampled about), elastic_force (K, N), contact_force (K, N): the profile samples.
 """
 
 from __future__ import annotations

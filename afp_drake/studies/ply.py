@@ -215,7 +215,7 @@ def judge_ply(out: Path, plan: PlyPlan, summaries: dict[str, dict]) -> PlyResult
         rows.append({"course": name, "status": "unreachable: " + why})
     order = {n: i for i, n in enumerate(plan.courses + list(plan.unreachable))}
     rows.sort(key=lambda r: order[r["course"]])
-    pairs = _pair_rows(planned, laid, ply)
+    pairs = _pair_rows(planned, laid, ply) + _missing_pairs(plan, laid)
     result = PlyResult(rows, pairs, out, plan=plan)
     result.cpu_time_s = float(np.nansum([r.get("cpu_time_s", np.nan) for r in rows]))
     result.verdict = _verdict(rows, pairs, ply)
@@ -233,8 +233,9 @@ def _course_figures(laid: Band, planned: Band, a: dict, ply: PlyConfig) -> dict:
     out["fibre_angle_rms_deg"] = float(np.sqrt(np.nanmean(angle**2))) if finite else np.nan
     for which, band in (("planned", planned), ("laid", laid)):
         r = steering_radius(band)
+        # NaN: too short to measure; inf: measured straight
         out[f"steering_radius_min_{which}_m"] = (
-            float(np.nanmin(r)) if np.isfinite(r).any() else np.inf
+            float(np.nanmin(r)) if not np.isnan(r).all() else np.nan
         )
     if "profiles" in a and len(a["profiles"]):
         comp = Compaction(a["profiles"], a["profile_s"], a["profile_offsets"])
@@ -281,15 +282,40 @@ def _pair_rows(planned: dict[str, Band], laid: dict[str, Band], ply: PlyConfig) 
             row["laid_minus_planned_max_mm"] = float(1e3 * np.max(np.abs(gl.g - gp.g[k])))
         else:
             row["laid_minus_planned_max_mm"] = np.nan
+        # side by side as planned but not as laid (a band short or off its neighbour's
+        # side) is not a pass: the gap there was never measured
+        beside = row["laid_side_by_side_m"] >= 0.5 * row["planned_side_by_side_m"]
         row["pass"] = bool(
-            row["laid_gap_over_tolerance_m"] == 0.0 and row["laid_overlap_over_tolerance_m"] == 0.0
+            beside
+            and row["laid_gap_over_tolerance_m"] == 0.0
+            and row["laid_overlap_over_tolerance_m"] == 0.0
         )
         rows.append(row)
     return rows
 
 
+def _missing_pairs(plan: PlyPlan, laid: dict[str, Band]) -> list[dict]:
+    """The neighbours in the part's course order of which one was not laid (failed or out
+    of reach): failed pairs, named."""
+    names = course_order(plan)
+    rows = []
+    for a, b in zip(names[:-1], names[1:], strict=True):
+        missing = [n for n in (a, b) if n not in laid]
+        if missing:
+            rows.append({"pair": f"{a}-{b}", "pass": False, "not_laid": ",".join(missing)})
+    return rows
+
+
+def course_order(plan: PlyPlan) -> list[str]:
+    """Every course asked for, laid or not, in the part's order."""
+    _, courses = part_courses(plan.config)
+    asked = set(plan.courses) | set(plan.unreachable)
+    return [c.name for c in courses if c.name in asked]
+
+
 def _verdict(rows: list[dict], pairs: list[dict], ply: PlyConfig) -> dict:
     laid = [r for r in rows if r["status"] == "laid"]
+    measured = np.array([p.get("laid_minus_planned_max_mm", np.nan) for p in pairs], dtype=float)
     return {
         "courses_asked": len(rows),
         "courses_laid": len(laid),
@@ -300,7 +326,7 @@ def _verdict(rows: list[dict], pairs: list[dict], ply: PlyConfig) -> dict:
         "start_end_pass": sum(bool(r.get("start_end_pass")) for r in laid),
         "compaction_pass": sum(bool(r.get("compaction_pass")) for r in laid),
         "laid_minus_planned_max_mm": float(
-            np.nanmax([p["laid_minus_planned_max_mm"] for p in pairs]) if pairs else np.nan
+            np.nanmax(measured) if np.isfinite(measured).any() else np.nan
         ),
     }
 
@@ -327,7 +353,9 @@ def _f(v, digits=3) -> str:
         v = float(v)
     except (TypeError, ValueError):
         return str(v)
-    return "n/a" if not np.isfinite(v) else f"{v:.{digits}g}"
+    if np.isinf(v):
+        return "∞" if v > 0 else "−∞"
+    return "n/a" if np.isnan(v) else f"{v:.{digits}g}"
 
 
 def write_ply(result: PlyResult) -> None:
@@ -374,6 +402,10 @@ def ply_markdown(result: PlyResult, figures: list[str]) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for p in result.pairs:
+        if "not_laid" in p:
+            cells = [p["pair"]] + [""] * 7 + [f"**no** ({p['not_laid']} not laid)"]
+            lines.append("| " + " | ".join(cells) + " |")
+            continue
         over = p["laid_gap_over_tolerance_m"] + p["laid_overlap_over_tolerance_m"]
         cells = [
             p["pair"],
@@ -384,7 +416,11 @@ def ply_markdown(result: PlyResult, figures: list[str]) -> str:
             f"{_f(p['laid_p05_mm'])} / {_f(p['laid_p50_mm'])} / {_f(p['laid_p95_mm'])}",
             _f(over),
             _f(p["laid_minus_planned_max_mm"]),
-            "yes" if p["pass"] else "**no**",
+            "yes"
+            if p["pass"]
+            else "**no**"
+            if p["laid_side_by_side_m"] >= 0.5 * p["planned_side_by_side_m"]
+            else "**no** (not side by side as laid)",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [

@@ -96,6 +96,17 @@ def test_the_probe_samples_about_the_roller_mid_plane(ply):
         assert np.abs(shift).max() < 1e-9
 
 
+def test_a_neighbour_not_laid_fails_its_pairs(ply):
+    from afp_drake.studies.ply import _missing_pairs
+
+    band = Band(
+        "T20", np.zeros((2, 3)) + [[0, 0, 0], [0.1, 0, 0]], np.tile([0, 0, 1.0], (2, 1)), 0.01
+    )
+    (row,) = _missing_pairs(ply.plan, {"T20": band})
+    assert row == {"pair": "T20-T21", "pass": False, "not_laid": "T21"}
+    assert _missing_pairs(ply.plan, {"T20": band, "T21": band}) == []
+
+
 def test_a_ply_resumes(ply):
     before = (ply.out_dir / "ply.csv").read_text()
     again = lay_ply(

@@ -58,9 +58,6 @@ def test_a_course_laid_off_its_plan_shows_the_offset():
     planned = straight("A", 0.0)
     laid = straight("A", 0.0004, length=0.198, x0=0.0015)  # 0.4 mm across, 1.5 mm late
     e = start_end_errors(laid, planned)
-    assert e["start_across_m"] == pytest.approx(-0.0004, abs=1e-9) or e[
-        "start_across_m"
-    ] == pytest.approx(0.0004, abs=1e-9)
     # across is along l = n × t: for t = +x and n = +z, l = +y
     assert e["start_across_m"] == pytest.approx(0.0004, abs=1e-9)
     assert e["start_along_m"] == pytest.approx(0.0015, abs=1e-9)
@@ -115,7 +112,8 @@ def test_compaction_of_known_profiles():
     assert width[90:] == pytest.approx(90.0)
     stats = c.stats(pressure_fraction=0.5, min_pressure=0.0, band_pct=95.0, length_pct=95.0)
     assert stats["compacted_width_min_pct"] == pytest.approx(90.0)
-    assert stats["compacted_length_pct"] == pytest.approx(89.9, abs=0.6)  # 10 of 100 stations
+    # stations 90-99 weak: 9.5 of the 99 mm (the last station stands for half a step)
+    assert stats["compacted_length_pct"] == pytest.approx(100 * 89.5 / 99, abs=1e-9)
     assert stats["compaction_pass"] is False
     assert c.stats(0.5, 0.0, band_pct=90.0, length_pct=95.0)["compaction_pass"] is True
     # an absolute floor: 0.9e5 Pa fails the whole width of the good stations too
@@ -134,3 +132,16 @@ def test_course_selection():
         parse_courses("T3", names)
     with pytest.raises(AfpInputError, match="runs backwards"):
         parse_courses("T05-T03", names)
+
+
+def test_a_pair_not_side_by_side_as_laid_does_not_pass():
+    from afp_drake.sim.config import PlyConfig
+    from afp_drake.studies.ply import _pair_rows
+
+    planned = {"A": straight("A", 0.0), "B": straight("B", 0.010)}
+    laid = {"A": straight("A", 0.0), "B": straight("B", 0.010, x0=0.5)}  # laid elsewhere
+    (row,) = _pair_rows(planned, laid, PlyConfig())
+    assert row["laid_side_by_side_m"] == 0.0 and row["planned_side_by_side_m"] > 0.19
+    assert row["pass"] is False
+    (ok,) = _pair_rows(planned, planned, PlyConfig())
+    assert ok["pass"] is True
