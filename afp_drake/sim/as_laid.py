@@ -103,7 +103,8 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
     lateral = R[:, [1, 4, 7]]  # y_T, row-major R_WT's second column
     centre_whole = band_centre(log["p_contact_W"][whole], log["p_WC"][whole], lateral[whole])
     centre_all = centre_whole[pressed[whole]]
-    keep = span[_thin(centre_all, STATION_SPACING_M)]
+    stations = _thin(centre_all, STATION_SPACING_M)
+    keep = span[stations]
     planned_centre, planned_normal = as_placed_course(handles, path.points_W, path.normals_W)
     ply = config.ply
     width = ply.band_width(config.scenario.toolpaths.spacing)
@@ -112,7 +113,7 @@ def as_laid(log: dict[str, np.ndarray], handles) -> dict[str, np.ndarray] | None
         "band_width": np.array(width),
         "f_d": np.array(f_d),
         "t": log["t"][keep],
-        "centre": centre_all[np.searchsorted(span, keep)],
+        "centre": centre_all[stations],
         "patch_centroid": log["p_contact_W"][keep],
         "normal": normal[keep],
         "planned_centre": planned_centre,

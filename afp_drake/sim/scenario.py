@@ -281,19 +281,29 @@ def _passes_for_duration(paths: list[CoursePath], config: SimulationConfig) -> l
     return [p for _ in range(n_passes) for p in paths]
 
 
+def unreachable_courses(
+    config: SimulationConfig,
+    cell: CellHandles | None = None,
+    paths: list[CoursePath] | None = None,
+) -> list[CourseProblem]:
+    """The run's courses that cannot be laid at its (fixed) placement, each with where and
+    why (`placement.check_courses`), on `cell` (default: the arm and head alone)."""
+    mesh, _ = part_courses(config)
+    return check_courses(
+        cell if cell is not None else _probe_cell(config),
+        paths if paths is not None else scenario_paths(config),
+        mesh,
+        planning_pose(config.cell),
+        margin=config.trajectory.joint_margin,
+    )
+
+
 def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
     """Plans the scenario's courses and start on `cell`; the run's size is checked."""
     paths = scenario_paths(config)
     skipped: list[CourseProblem] = []
     if config.scenario.name == PART_SCENARIO:
-        mesh, _ = part_courses(config)
-        problems = check_courses(
-            cell,
-            paths,
-            mesh,
-            planning_pose(config.cell),
-            margin=config.trajectory.joint_margin,
-        )
+        problems = unreachable_courses(config, cell, paths)
         if problems and (not config.scenario.skip_unreachable or len(problems) == len(paths)):
             raise AfpInputError(unreachable_message(problems, len(paths)))
         skipped = problems

@@ -37,17 +37,14 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from afp_drake.cell.config import planning_pose
 from afp_drake.errors import AfpInputError
-from afp_drake.planning.placement import check_courses
 from afp_drake.sim.as_laid import AS_LAID, load_as_laid
 from afp_drake.sim.config import PlyConfig, SimulationConfig
 from afp_drake.sim.scenario import (
-    _probe_cell,
     course_names,
     part_courses,
     resolve_placement,
-    scenario_paths,
+    unreachable_courses,
 )
 from afp_drake.studies.ply_plots import ply_figures
 from afp_drake.studies.ply_quality import (
@@ -113,14 +110,7 @@ def plan_ply(base: SimulationConfig, selection: str = "all") -> PlyPlan:
         problems = choice.problems
         line = choice.describe()
     else:
-        mesh, _ = part_courses(config)
-        problems = check_courses(
-            _probe_cell(config),
-            scenario_paths(config),
-            mesh,
-            planning_pose(config.cell),
-            margin=config.trajectory.joint_margin,
-        )
+        problems = unreachable_courses(config)
         p = config.cell.part.placement
         line = f"placement: p_WP = {p.p_WP} m, rpy {p.rpy_WP_deg}° (as configured)"
     unreachable = {p.course: p.line() for p in problems}

@@ -31,9 +31,8 @@ def _under_compacted(arrays: dict, laid: dict, ply) -> np.ndarray:
     for name, a in arrays.items():
         if "profiles" not in a or not len(a["profiles"]) or "profile_centre" not in a:
             continue
-        p = np.asarray(a["profiles"], dtype=float)
-        threshold = np.maximum(ply.pressure_fraction * p.mean(axis=1), ply.min_pressure)
-        weak = ~((p >= threshold[:, None]) & (p > 0))
+        comp = Compaction(a["profiles"], a["profile_s"], a["profile_offsets"])
+        weak = ~comp.compacted(ply.pressure_fraction, ply.min_pressure)
         if not weak.any():
             continue
         band = laid[name]

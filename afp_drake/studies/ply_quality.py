@@ -244,11 +244,16 @@ class Compaction:
     s: np.ndarray
     offsets: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    def width_pct(self, pressure_fraction: float, min_pressure: float) -> np.ndarray:
-        """The share of the band width compacted at each station (%)."""
+    def compacted(self, pressure_fraction: float, min_pressure: float) -> np.ndarray:
+        """Which sample points are compacted (M×bins, bool): pressed, at or above
+        `pressure_fraction` of their station's mean band pressure and `min_pressure`."""
         p = np.asarray(self.profiles, dtype=float)
         threshold = np.maximum(pressure_fraction * p.mean(axis=1), min_pressure)
-        return 100.0 * ((p >= threshold[:, None]) & (p > 0)).mean(axis=1)
+        return (p >= threshold[:, None]) & (p > 0)
+
+    def width_pct(self, pressure_fraction: float, min_pressure: float) -> np.ndarray:
+        """The share of the band width compacted at each station (%)."""
+        return 100.0 * self.compacted(pressure_fraction, min_pressure).mean(axis=1)
 
     def stats(
         self, pressure_fraction: float, min_pressure: float, band_pct: float, length_pct: float
