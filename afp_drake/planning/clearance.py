@@ -46,6 +46,16 @@ class FastIk(DlsIk):
 def _link_spheres(cell: CellHandles) -> list[tuple[object, np.ndarray, np.ndarray]]:
     """Per arm / head body, spheres covering its collision geometries (the roller left
     out: it touches the part by design), in the body frame."""
+    out = []
+    for body, centres, radii, roller in link_spheres(cell):
+        if (~roller).any():
+            out.append((body, centres[~roller], radii[~roller]))
+    return out
+
+
+def link_spheres(cell: CellHandles) -> list[tuple[object, np.ndarray, np.ndarray, np.ndarray]]:
+    """Per arm / head body, spheres covering each of its collision geometries, in the body
+    frame: (body, centres (k × 3), radii (k), which cover the roller (k, bool))."""
     plant = cell.plant
     inspector = cell.scene_graph.model_inspector()
     out = []
@@ -53,17 +63,16 @@ def _link_spheres(cell: CellHandles) -> list[tuple[object, np.ndarray, np.ndarra
     for instance in instances:
         for index in plant.GetBodyIndices(instance):
             body = plant.get_body(index)
-            centres, radii = [], []
+            centres, radii, roller = [], [], []
             for gid in plant.GetCollisionGeometriesForBody(body):
-                if "roller" in inspector.GetName(gid):
-                    continue
                 shape = inspector.GetShape(gid)
                 X_BG = inspector.GetPoseInFrame(gid)
                 c, r = _cover(shape)
                 centres += [X_BG.multiply(p) for p in c]
                 radii += r
+                roller += ["roller" in inspector.GetName(gid)] * len(r)
             if centres:
-                out.append((body, np.array(centres), np.array(radii)))
+                out.append((body, np.array(centres), np.array(radii), np.array(roller, bool)))
     return out
 
 

@@ -56,6 +56,10 @@ class TrajectoryConfig:
     feed_ramp: float = 2.0
     standoff: float = 0.02  # m above the surface before descent / after retract
     transfer_clearance: float = 0.05  # m above the surface while moving between courses
+    #: The planned motion's least clearance to the part (m; planning/motion_check.py): the
+    #: arm and head everywhere, the roller wherever it does not press (hold, approach,
+    #: descent, transfer). A plan that comes nearer is an error naming the course.
+    min_motion_clearance: float = 0.002
     free_speed: float = 0.05  # m/s, peak Cartesian speed on free-motion segments
     free_angular_speed: float = 0.5  # rad/s, peak tool rotation rate on free motion
     min_free_duration: float = 0.5  # s
@@ -137,6 +141,9 @@ class TrajectoryConfig:
             )
         if self.joint_margin < 0:
             raise AfpInputError(f"trajectory.joint_margin = {self.joint_margin} must be ≥ 0")
+        m = self.min_motion_clearance
+        if not (np.isfinite(m) and 0 <= m <= 0.05):
+            raise AfpInputError(f"trajectory.min_motion_clearance = {m!r} must be in [0, 0.05] m")
 
 
 @dataclass

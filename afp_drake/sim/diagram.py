@@ -74,6 +74,8 @@ class AfpHandles:
     aliases: dict = field(default_factory=dict)
     #: courses left out by scenario.skip_unreachable (placement.CourseProblem)
     skipped: list = field(default_factory=list)
+    #: the planned motion's least clearance per course and phase (MotionClearance)
+    motion_clearance: list = field(default_factory=list)
     #: the searched placement (placement.PlacementChoice) when cell.part.placement.auto
     placement: object = None
     systems: dict = field(default_factory=dict)
@@ -129,6 +131,7 @@ def build_afp_diagram(
         initial_error_m=plan.initial_error_m,
         aliases=plan.aliases,
         skipped=plan.skipped,
+        motion_clearance=plan.motion_clearance,
         placement=placement,
         systems=systems,
         loggers=loggers,

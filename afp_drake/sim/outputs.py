@@ -131,6 +131,12 @@ def format_summary(summary: dict) -> str:
         lines += ["  " + line for line in commission_lines(summary["commissioning"])]
     for skipped in summary.get("skipped_courses", []):
         lines.append(f"  skipped: {skipped['message']}")
+    if summary.get("motion_clearance"):
+        least = min(summary["motion_clearance"], key=lambda r: r["clearance_m"])
+        lines.append(
+            f"  planned motion clear of the part by ≥ {least['clearance_m'] * 1e3:.1f} mm "
+            f"({least['body']}, {least['phase'].lower()} of {least['course']})"
+        )
     no_contact = summary.get("contact_phase_s", 1.0) == 0.0
     for key, label, scale, unit in SUMMARY_LINES:
         v = summary.get(key)

@@ -33,6 +33,7 @@ from afp_drake.paths.mesh_io import PartMesh, load_part_mesh
 from afp_drake.paths.toolpath_io import Course
 from afp_drake.paths.toolpaths import CoursePlan, ToolpathParams, plan_courses
 from afp_drake.planning.kinematics import Q_SEED_TOOL_DOWN
+from afp_drake.planning.motion_check import MotionChecker, MotionClearance, motion_clearances
 from afp_drake.planning.placement import (
     CourseProblem,
     PlacementChoice,
@@ -71,6 +72,8 @@ class ScenarioPlan:
     aliases: dict[str, str] = field(default_factory=dict)
     #: the courses left out by scenario.skip_unreachable, and why
     skipped: list[CourseProblem] = field(default_factory=list)
+    #: the planned motion's least clearance to the part, per course and phase
+    motion_clearance: list[MotionClearance] = field(default_factory=list)
 
 
 def run_end_time(config: SimulationConfig, trajectory: JointTrajectory) -> float:
@@ -346,7 +349,26 @@ def plan_scenario(cell: CellHandles, config: SimulationConfig) -> ScenarioPlan:
         target = traj.reference.segments[0].contact_point(0.0)
     error = float(np.linalg.norm(p_init - target))
     _check_run_size(config, traj)
-    return ScenarioPlan(paths, traj, q0, X_WC0, error, scenario_aliases(config), skipped)
+    motion = check_motion(config, traj, paths)
+    return ScenarioPlan(paths, traj, q0, X_WC0, error, scenario_aliases(config), skipped, motion)
+
+
+def check_motion(
+    config: SimulationConfig, trajectory: JointTrajectory, paths: list[CoursePath]
+) -> list[MotionClearance]:
+    """The planned motion's least clearance to the part as planned on (its planning pose),
+    per course and phase (planning/motion_check.py); an AfpInputError naming the course
+    where it comes nearer than trajectory.min_motion_clearance."""
+    mesh, _ = part_courses(config)
+    tc = config.trajectory
+    checker = MotionChecker(config.cell, mesh, planning_pose(config.cell))
+    return motion_clearances(
+        checker,
+        trajectory,
+        [p.name for p in paths],
+        tc.min_motion_clearance,
+        touchdown=tc.touchdown_standoff > 0,
+    )
 
 
 def _start_message(config: SimulationConfig, course: str, why: str) -> str:

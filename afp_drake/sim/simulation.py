@@ -303,6 +303,11 @@ def course_summary(handles: AfpHandles) -> dict:
     out: dict = {"courses": laid}
     if handles.aliases:
         out["course_aliases"] = dict(handles.aliases)
+    if handles.motion_clearance:
+        rows = handles.motion_clearance
+        out["motion_clearance_m"] = min(r.clearance_m for r in rows)
+        out["arm_clearance_m"] = min(r.arm_clearance_m for r in rows)
+        out["motion_clearance"] = [r.as_dict() for r in rows]
     if c.scenario.name == PART_SCENARIO:
         placement = c.cell.part.placement
 

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from afp_drake.errors import AfpInputError
+from afp_drake.planning.clearance import GOOD_CLEARANCE_M
 from afp_drake.sim.as_laid import AS_LAID, load_as_laid
 from afp_drake.sim.config import PlyConfig, SimulationConfig
 from afp_drake.sim.scenario import (
@@ -189,6 +190,10 @@ def judge_ply(out: Path, plan: PlyPlan, summaries: dict[str, dict]) -> PlyResult
         row = {"course": name, "status": "laid"}
         row["path_rmse_mm"] = 1e3 * float(summary.get("rmse_xyz_m", np.nan))
         row["force_rmse_pct"] = float(summary.get("force_rmse_pct", np.nan))
+        row["sensor_force_rmse_pct"] = float(summary.get("sensor_force_rmse_pct", np.nan))
+        row["motion_clearance_mm"] = 1e3 * float(summary.get("motion_clearance_m", np.nan))
+        row["arm_clearance_mm"] = 1e3 * float(summary.get("arm_clearance_m", np.nan))
+        row["arm_clearance_where"] = _least_clearance_where(summary)
         row["cpu_time_s"] = float(summary.get("cpu_time_s", np.nan))
         f = out / "runs" / name / AS_LAID
         if summary.get("error") or not f.exists():
@@ -210,6 +215,15 @@ def judge_ply(out: Path, plan: PlyPlan, summaries: dict[str, dict]) -> PlyResult
     result.cpu_time_s = float(np.nansum([r.get("cpu_time_s", np.nan) for r in rows]))
     result.verdict = _verdict(rows, pairs, ply)
     return result
+
+
+def _least_clearance_where(summary: dict) -> str:
+    """Where a course's arm and head came nearest the part: the phase and the body."""
+    rows = summary.get("motion_clearance") or []
+    if not rows:
+        return ""
+    least = min(rows, key=lambda r: r["arm_clearance_m"])
+    return f"{least['phase'].lower()}, {least['arm_body']}"
 
 
 def _course_figures(laid: Band, planned: Band, a: dict, ply: PlyConfig) -> dict:
@@ -318,7 +332,14 @@ def _verdict(rows: list[dict], pairs: list[dict], ply: PlyConfig) -> dict:
         "laid_minus_planned_max_mm": float(
             np.nanmax(measured) if np.isfinite(measured).any() else np.nan
         ),
+        "motion_clearance_min_mm": _nanmin([r.get("motion_clearance_mm", np.nan) for r in rows]),
+        "arm_clearance_min_mm": _nanmin([r.get("arm_clearance_mm", np.nan) for r in rows]),
     }
+
+
+def _nanmin(values) -> float:
+    a = np.array(values, dtype=float)
+    return float(np.nanmin(a)) if np.isfinite(a).any() else float("nan")
 
 
 def _write_csv(rows: list[dict], path: Path) -> None:
@@ -382,6 +403,10 @@ def ply_markdown(result: PlyResult, figures: list[str]) -> str:
         f"- courses compacted: {v['compaction_pass']} of {v['courses_laid']}",
         "- as-laid gap against as-planned, largest difference: "
         f"{_f(v['laid_minus_planned_max_mm'])} mm",
+        "- planned motions (approach, descent, lay, unload, retract) clear of the part: the "
+        f"roller, where it does not press, by at least {_f(v['motion_clearance_min_mm'])} mm; "
+        f"the arm and head everywhere by at least {_f(v['arm_clearance_min_mm'])} mm "
+        f"(distances past {GOOD_CLEARANCE_M * 1e3:.0f} mm count as {GOOD_CLEARANCE_M * 1e3:.0f})",
         f"- wall time {result.wall_time_s / 60:.1f} min ({result.ran} runs now), the runs' CPU "
         f"{result.cpu_time_s / 60:.1f} min",
         "",
@@ -417,27 +442,29 @@ def ply_markdown(result: PlyResult, figures: list[str]) -> str:
         "",
         "## Courses",
         "",
-        "| course | status | path RMSE mm | force RMSE % | start along / across mm | "
+        "| course | status | path RMSE mm | force RMSE % (F/T) | start along / across mm | "
         "end along / across mm | fibre angle max ° | steering radius min m (planned / laid) | "
-        "compacted width min / median % | compacted length % | pass |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "compacted width min / median % | compacted length % | arm and head least clearance mm "
+        "| pass |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result.courses:
         if r["status"] != "laid":
-            lines.append(f"| {r['course']} | {r['status']} |  |  |  |  |  |  |  |  | **no** |")
+            lines.append(f"| {r['course']} | {r['status']} |  |  |  |  |  |  |  |  |  | **no** |")
             continue
         ok = r.get("start_end_pass") and r.get("compaction_pass")
         cells = [
             r["course"],
             "laid",
             _f(r["path_rmse_mm"]),
-            _f(r["force_rmse_pct"]),
+            f"{_f(r['force_rmse_pct'])} ({_f(r.get('sensor_force_rmse_pct'))})",
             f"{_f(r['start_along_mm'])} / {_f(r['start_across_mm'])}",
             f"{_f(r['end_along_mm'])} / {_f(r['end_across_mm'])}",
             _f(r["fibre_angle_max_deg"]),
             f"{_f(r['steering_radius_min_planned_m'])} / {_f(r['steering_radius_min_laid_m'])}",
             f"{_f(r.get('compacted_width_min_pct'))} / {_f(r.get('compacted_width_median_pct'))}",
             _f(r.get("compacted_length_pct")),
+            f"{_f(r.get('arm_clearance_mm'), 2)} ({r.get('arm_clearance_where', '')})",
             "yes" if ok else "**no**",
         ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -15,7 +15,9 @@ against its numpy reference, tests/controllers/test_kernels.py) stay exact to 1e
 The reference, tests/sim/data/summary_s2t3_5s.json, was first written by the code before
 those changes (commit 1dee1f0) and written again when the behaviour changed by design
 (issue 25: the force-guarded landing and the disturbance observer; then the dynamics
-feed-forward), on the AVX2 path, with
+feed-forward), and again for new summary fields (the planned motion's clearance: every
+earlier value the same to 1.2e-13 relative in the summary and 2.5e-9 in the logged rows),
+on the AVX2 path, with
 
     NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" \
         python tests/sim/test_summary_equivalence.py --write

@@ -55,6 +55,11 @@ def test_a_short_ply_is_laid_and_judged(ply):
         assert 5e4 < row["pressure_mean_pa"] < 2e5
         assert row["elastic_force_error_pct"] < 1.5
         assert row["fibre_angle_max_deg"] < 5.0
+        # the planned motion: the roller's least is the descent's end, 5 mm above the
+        # course's start (the touch-down stand-off); the arm and head stay farther
+        assert row["motion_clearance_mm"] == pytest.approx(5.0, abs=0.2)
+        assert row["arm_clearance_mm"] > 20.0 and row["arm_clearance_where"]
+    assert v["motion_clearance_min_mm"] == pytest.approx(5.0, abs=0.2)
     text = (out / "ply.md").read_text()
     assert "| T20-T21 |" in text and "![ply_map.png](ply_map.png)" in text
 
