@@ -21,6 +21,7 @@ tolerances. Written into the study's folder:
     ply_pairs.csv     one row per pair of adjacent courses, planned and as laid
     ply_map.png       the ply to scale, seen along the approach: gaps and overlaps
     compaction.png    the compacted share of the band width along every course
+    ply.html          the part and every course's tow as laid, in Meshcat (one page)
     runs/<course>/    each run's folder (config.yaml, summary.json, as_laid.npz)
 """
 
@@ -57,6 +58,7 @@ from afp_drake.studies.ply_quality import (
     start_end_errors,
     steering_radius,
 )
+from afp_drake.studies.ply_scene import write_ply_scene
 from afp_drake.studies.runner import make_executor, make_point, run_points
 
 
@@ -375,7 +377,19 @@ def write_ply(result: PlyResult) -> None:
     _write_csv(result.courses, out / "ply.csv")
     _write_csv(result.pairs, out / "ply_pairs.csv")
     figures = ply_figures(result, out)
+    if any(r["status"] == "laid" for r in result.courses):
+        write_ply_scene(result, *part_in_world(result.plan.config))
     (out / "ply.md").write_text(ply_markdown(result, figures))
+
+
+def part_in_world(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The part's triangles where the plant has it (its placement and any pose error):
+    vertices (N × 3, m, W) and faces (M × 3)."""
+    mesh, _ = part_courses(config)
+    part = config.cell.part
+    X_WP = part.pose_error.applied_to(part.placement.X_WP())
+    vertices = X_WP.multiply(np.asarray(mesh.mesh.vertices, dtype=float).T).T
+    return vertices, np.asarray(mesh.mesh.faces, dtype=np.int32)
 
 
 def ply_markdown(result: PlyResult, figures: list[str]) -> str:
@@ -468,5 +482,6 @@ def ply_markdown(result: PlyResult, figures: list[str]) -> str:
             "yes" if ok else "**no**",
         ]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += [""] + [f"![{name}]({name})" for name in figures] + [""]
+    lines += [""] + [f"![{name}]({name})" for name in figures]
+    lines += ["", "The ply as laid in 3-D (Meshcat, one page): [ply.html](ply.html)", ""]
     return "\n".join(lines)

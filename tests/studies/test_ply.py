@@ -5,13 +5,15 @@ import filecmp
 
 import numpy as np
 import pytest
+from pydrake.geometry import Meshcat
 
 from afp_drake import DATA_DIR
 from afp_drake.cell.compaction import band_centre
 from afp_drake.sim.log_signals import DIAGNOSTICS_EVERY
 from afp_drake.sim.resolve import resolve_config
-from afp_drake.studies.ply import course_config, lay_ply, plan_ply
+from afp_drake.studies.ply import course_config, lay_ply, part_in_world, plan_ply
 from afp_drake.studies.ply_quality import Band
+from afp_drake.studies.ply_scene import ply_scene
 
 SHORT = {
     "cell.part.stl": str(DATA_DIR / "blade_section.stl"),
@@ -35,8 +37,12 @@ def ply(tmp_path_factory):
 
 def test_a_short_ply_is_laid_and_judged(ply):
     out = ply.out_dir
-    for name in ("ply.md", "ply.csv", "ply_pairs.csv", "ply_map.png", "compaction.png"):
+    for name in ("ply.md", "ply.csv", "ply_pairs.csv", "ply_map.png", "compaction.png", "ply.html"):
         assert (out / name).stat().st_size > 0, name
+    meshcat = Meshcat()  # the scene ply.html is the page of
+    assert ply_scene(meshcat, ply, *part_in_world(ply.plan.config)) == 2
+    for path in ("/part", "/as_laid/T20", "/as_laid/T21", "/planned/T20"):
+        assert meshcat.HasPath(path), path
     v = ply.verdict
     assert (v["courses_laid"], v["courses_failed"], v["pairs"]) == (2, 0, 1)
     # planned edge to edge; laid within 0.5 mm of the plan (the bar) everywhere
