@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 # The quick suite's worker processes (pytest-xdist; one test file per worker at a time).
 TEST_WORKERS ?= 2
 
-.PHONY: demo test test-slow lint format bench reproduce reproduce-real robustness window ply notebook mutate constraints clean
+.PHONY: demo test test-slow lint format bench reproduce reproduce-real robustness window ply compaction-check notebook mutate constraints clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -77,6 +77,11 @@ window: $(STAMP)
 ply: $(STAMP)
 	for c in pid-nn pid; do \
 		$(BIN)/afp-drake ply --controller $$c --out results/ply-$$c --workers 2 || exit 1; done
+
+# Drake's hydroelastic roller against a hyperelastic FE roller (felupe) and a published case
+# (docs/compaction_check.md; about 1 min).
+compaction-check: $(STAMP)
+	$(BIN)/afp-drake compaction-check --out results/compaction-check
 
 # Refresh constraints.txt (the tested versions make and CI install): a fresh venv with the
 # newest releases pyproject.toml admits, frozen. Run `make test` on the result before committing.

@@ -26,6 +26,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from afp_drake.cell.compaction import band_profile, surface_triangles
 from afp_drake.cell.config import PartConfig, RollerConfig
 from afp_drake.cell.ft_sensor import ForceTorqueSensor, FtSensorConfig, connect_ft_sensor
 from afp_drake.cell.plant import _distal_mass_properties, add_afp_head, add_rigid_part
@@ -123,4 +124,51 @@ def roller_compression(roller: RollerConfig, force: float) -> float:
         roller.mu_dynamic,
         roller.resolution_hint,
         float(force),
+    )
+
+
+@dataclass
+class PressedPatch:
+    """The roller pressed on the rig's flat plate at rest (SI units): how deep C sits,
+    the contact surface's extent along the rolling direction (length) and the axle
+    (width), its pressure's peak and mean (force / area), and the pressure along the
+    rolling direction through the patch's centre (x, p)."""
+
+    force: float
+    delta: float
+    contact_length: float
+    contact_width: float
+    peak_pressure: float
+    mean_pressure: float
+    x_profile: np.ndarray
+    p_profile: np.ndarray
+
+
+def pressed_patch(roller: RollerConfig, force: float, samples: int = 81) -> PressedPatch:
+    """The rig pressing `roller` with `force` (N) for 1 s, measured on Drake's contact
+    surface (ContactResults)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = build_slider_press(make_plate(Path(tmp) / "plate.stl"), force, roller)
+        rig.simulator.AdvanceTo(1.0)
+        pc = rig.plant.GetMyContextFromRoot(rig.simulator.get_context())
+        z_C = rig.plant.CalcRelativeTransform(pc, rig.plant.world_frame(), rig.contact_frame)
+        results = rig.plant.get_contact_results_output_port().Eval(pc)
+    info = results.hydroelastic_contact_info(0)
+    surface = info.contact_surface()
+    vertices, values, triangles = surface_triangles(surface)
+    extent = np.ptp(vertices, axis=0)
+    half = 0.6 * extent[0]
+    x = np.linspace(-half, half, samples)
+    # along the rolling direction (world x here), through the patch's area centroid
+    p, *_ = band_profile(vertices, values, triangles, [0, 0, 1], [1, 0, 0], x)
+    f = abs(float(info.F_Ac_W().translational()[2]))
+    return PressedPatch(
+        force=f,
+        delta=float(-z_C.translation()[2]),
+        contact_length=float(extent[0]),
+        contact_width=float(extent[1]),
+        peak_pressure=float(values.max()),
+        mean_pressure=f / surface.total_area(),
+        x_profile=x,
+        p_profile=np.asarray(p, dtype=float),
     )

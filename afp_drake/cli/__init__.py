@@ -1,12 +1,12 @@
 """Stage 7, cli: the `afp-drake` command line (docs/cli.md), argparse only here.
 
 One module a command (`blade`, `paths`, `simulate`, `config`, `reproduce`, `claims`,
-`sweep`, `robustness`, `ply`, `press`, `diagram`), each exposing `register_cli(subparsers)`, which
-adds its sub-parser and sets `func`; `common` declares the arguments several commands share
-(the preset, its layers, where many runs go). This module collects them and turns bad input
-(`AfpInputError`, a bad argument, a file that cannot be read or written) into one clear
-line on stderr and a non-zero exit status. Hands to the user: the commands' outputs and
-exit status.
+`sweep`, `robustness`, `ply`, `press`, `compaction-check`, `diagram`), each exposing
+`register_cli(subparsers)`, which adds its sub-parser and sets `func`; `common` declares the
+arguments several commands share (the preset, its layers, where many runs go). This module
+collects them and turns bad input (`AfpInputError`, a bad argument, a file that cannot be
+read or written) into one clear line on stderr and a non-zero exit status. Hands to the
+user: the commands' outputs and exit status.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ COMMAND_MODULES: tuple[str, ...] = tuple(
         "robustness",
         "ply",
         "press",
+        "compaction_check",
         "diagram",
     )
 )
