@@ -42,6 +42,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         courses=args.courses,
         workers=args.workers,
         scheduler=args.scheduler,
+        chained=args.chained,
     )
     v = result.verdict
     print(
@@ -53,7 +54,7 @@ def _run_cli(args: argparse.Namespace) -> int:
         f"  pairs within gap/overlap tolerance: {v['pairs_pass']} of {v['pairs']}; start/end "
         f"within tolerance: {v['start_end_pass']}; compacted: {v['compaction_pass']}"
     )
-    for name in ("ply.md", "ply.csv", "ply_pairs.csv", "ply_map.png", "compaction.png"):
+    for name in ("ply.md", "ply.csv", "ply_pairs.csv", "ply_map.png", "compaction.png", "ply.html"):
         print(f"  {name}: {Path(args.out) / name}")
     return 1 if v["courses_failed"] else 0
 
@@ -94,6 +95,12 @@ def register_cli(subparsers) -> None:
         default="auto",
         help="auto (default): the placement search over every course asked for; or "
         "X,Y,Z,YAW_DEG (m, degrees)",
+    )
+    p.add_argument(
+        "--chained",
+        action="store_true",
+        help="lay the courses in sequence, each starting from the nets' weights the one "
+        "before ended with (as a cell runs); one course at a time",
     )
     p.add_argument("--out", required=True, help="the ply's folder")
     add_executor_arguments(p)

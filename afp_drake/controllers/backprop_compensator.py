@@ -36,6 +36,8 @@ from afp_drake.controllers.backprop_paths import (
 from afp_drake.errors import AfpInputError
 
 UPDATE_RULES = ("backprop", "lyapunov")
+#: The rows of the "signals" discrete state, in order (`get_signals`).
+SIGNAL_NAMES = tuple("x_d_prev x_prev u_c_prev u_prev u_prev2 plant_sign diverged primed".split())
 
 
 class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
@@ -130,6 +132,7 @@ class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
         leakage: ArrayLike = 0.0,
         error_clip: ArrayLike = np.inf,
         compiled: bool = USE_KERNELS,
+        initial_weights: ArrayLike | None = None,
     ) -> None:
         """
         Args:
@@ -158,6 +161,8 @@ class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
             compiled: with the "backprop" rule, run the forward pass and the learning
                 step as the compiled kernels of kernels.py (the default); False runs the
                 numpy reference below (the "lyapunov" rule always does).
+            initial_weights: (n, 34) weights to start from instead of the seeded pattern
+                (a previous run's, `get_weights`: a cell laying courses in sequence).
         """
         super().__init__()
         owner = type(self).__name__
@@ -194,6 +199,14 @@ class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
         self._declare_parameter_cache()
 
         self._initial_weights = nn.initial_weights(n, seed, initial_output_layer)
+        if initial_weights is not None:
+            w = np.asarray(initial_weights, dtype=float)
+            if w.shape != (n, nn.N_WEIGHTS) or not np.isfinite(w).all():
+                raise AfpInputError(
+                    f"{owner}: initial_weights must be {n} × {nn.N_WEIGHTS} finite numbers, "
+                    f"got shape {w.shape}"
+                )
+            self._initial_weights = w.copy()
         self._initial_signals = np.zeros((N_SIGNAL_ROWS, n))
         self._initial_signals[PLANT_SIGN] = plant_sign
         self._weights_index = self.DeclareDiscreteState(self._initial_weights.ravel())
@@ -462,17 +475,7 @@ class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
         rows = (
             own.get_discrete_state(self._signals_index).get_value().reshape(N_SIGNAL_ROWS, self._n)
         )
-        names = (
-            "x_d_prev",
-            "x_prev",
-            "u_c_prev",
-            "u_prev",
-            "u_prev2",
-            "plant_sign",
-            "diverged",
-            "primed",
-        )
-        return {name: rows[i].copy() for i, name in enumerate(names)}
+        return {name: rows[i].copy() for i, name in enumerate(SIGNAL_NAMES)}
 
     def reset(self, context: Context) -> None:
         """Writes the initial state into `context`: the seeded weight pattern, no history,

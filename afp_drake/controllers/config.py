@@ -3,6 +3,7 @@ the two NN compensators and how they are mixed, with the paper's values as defau
 controller presets' names and gains, and each config's own `validate()`."""
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -192,6 +193,10 @@ class ControllerConfig:
     #: cell.identified.friction_*: afp-drake commission or simulate --commission).
     friction_feedforward: bool = False
     friction_smoothing_velocity: float = 0.02  # rad/s, v_ε of the feed-forward's tanh
+    #: The nets' weights to start from: a run's weights.npz (its nets' weights at its end),
+    #: as a cell laying courses in sequence carries them (`afp-drake ply --chained`);
+    #: empty: the seeded initial pattern (`nn_*.seed`).
+    initial_weights: str = ""
     #: Feed-forward of the reference's rigid-body dynamics on the controller's model,
     #: M(q_d)q̈_d + C(q_d, q̇_d)q̇_d + D q̇_d (controllers.dynamics_feedforward), computed
     #: before the run from the planned q_d(t); not in the paper (docs/design.md §3.13).
@@ -238,6 +243,11 @@ class ControllerConfig:
 
     def validate(self) -> None:
         """Checks every field; raises one AfpInputError naming the first bad one."""
+        if self.initial_weights and not Path(self.initial_weights).is_file():
+            raise AfpInputError(
+                f"controller.initial_weights = {self.initial_weights!r}: no such file (a "
+                "run's weights.npz, or empty for the seeded pattern)"
+            )
         v = self.friction_smoothing_velocity
         if not (np.isfinite(v) and 1e-4 <= v <= 1.0):
             raise AfpInputError(

@@ -31,6 +31,7 @@ from afp_drake.controllers.disturbance_observer import DisturbanceObserver
 from afp_drake.controllers.dynamics_feedforward import dynamics_feedforward_source
 from afp_drake.controllers.friction_feedforward import from_identified
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
+from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import SimulationConfig
 
 
@@ -81,12 +82,17 @@ def add_controller(
     u_f = pi.GetOutputPort("u_f")
     if uses_nn(c.type):
         n = cell.plant.num_positions()
-        nn_q = builder.AddNamedSystem("nn_position", _compensator(c.nn_position, n, ts))
+        start = load_initial_weights(c.initial_weights)
+        nn_q = builder.AddNamedSystem(
+            "nn_position", _compensator(c.nn_position, n, ts, start.get("nn_position"))
+        )
         builder.Connect(q_d, nn_q.GetInputPort("x_d"))
         builder.Connect(refs.q, nn_q.GetInputPort("x"))
         builder.Connect(tau_q, nn_q.GetInputPort("u_c"))
         n_force = 1 if c.selection_mode == "task" else n
-        nn_f = builder.AddNamedSystem("nn_force", _compensator(c.nn_force, n_force, ts))
+        nn_f = builder.AddNamedSystem(
+            "nn_force", _compensator(c.nn_force, n_force, ts, start.get("nn_force"))
+        )
         builder.Connect(
             _fan_out(builder, "f_d", f_d.get_output_port(), n_force), nn_f.GetInputPort("x_d")
         )
@@ -262,7 +268,33 @@ def _add_mixer(
     return systems
 
 
-def _compensator(nn: NnConfig, n_channels: int, time_step: float) -> BackpropCompensator:
+#: The nets whose weights a run saves (`weights.npz`) and a later one can start from.
+NET_NAMES = ("nn_position", "nn_force")
+
+
+def load_initial_weights(path: str) -> dict:
+    """The nets' weights in `path` (`controller.initial_weights`: a run's weights.npz),
+    by net name; {} for no file (the seeded pattern)."""
+    if not path:
+        return {}
+    try:
+        with np.load(path) as data:
+            found = {name: np.array(data[name]) for name in NET_NAMES if name in data}
+    except (OSError, ValueError) as e:
+        raise AfpInputError(
+            f"controller.initial_weights = {path!r}: cannot read it as a run's weights.npz ({e})"
+        ) from None
+    if len(found) != len(NET_NAMES):
+        raise AfpInputError(
+            f"controller.initial_weights = {path!r}: needs the arrays {', '.join(NET_NAMES)} "
+            "(a run's weights.npz)"
+        )
+    return found
+
+
+def _compensator(
+    nn: NnConfig, n_channels: int, time_step: float, initial_weights=None
+) -> BackpropCompensator:
     return BackpropCompensator(
         n_channels,
         time_step=time_step,
@@ -275,6 +307,7 @@ def _compensator(nn: NnConfig, n_channels: int, time_step: float) -> BackpropCom
         weight_bound=nn.weight_bound,
         seed=nn.seed,
         error_clip=nn.error_clip if nn.error_clip else np.inf,
+        initial_weights=initial_weights,
         **{
             name: getattr(nn, name)
             for name in ("sliding_gain", "gain_output", "gain_hidden", "leakage")

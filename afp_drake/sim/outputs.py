@@ -88,6 +88,9 @@ def jsonable(value):
     return value
 
 
+#: The nets' weights at a run's end (a later run starts from them: controller.initial_weights).
+WEIGHTS = "weights.npz"
+
 SUMMARY_LINES = (
     ("rmse_xyz_m", "path RMSE in contact", 1e3, "mm"),
     ("rmse_xyz_all_m", "path RMSE, whole run", 1e3, "mm"),
@@ -184,7 +187,8 @@ class Progress:
 
 def write_run_folder(result, out: Path, keep_log=True, figures=True, meshcat=None) -> None:
     """Writes the run's log.npz (if `keep_log`), as_laid.npz (with ply.log_compaction),
-    figures/ (if `figures`), replay.html (of
+    weights.npz (the nets' weights at the end, with nets), figures/ (if `figures`),
+    replay.html (of
     `meshcat`'s recording, if given) and summary.json into `out`; records each in
     `result.files`."""
     log, summary, handles = result.log, result.summary, result.handles
@@ -195,6 +199,9 @@ def write_run_folder(result, out: Path, keep_log=True, figures=True, meshcat=Non
         laid = write_as_laid(log, handles, out)
         if laid is not None:
             result.files["as_laid"] = str(laid)
+    if result.final_weights:  # what a later run can start from (controller.initial_weights)
+        np.savez(out / WEIGHTS, **result.final_weights)
+        result.files["weights"] = str(out / WEIGHTS)
     if figures and len(log["t"]) > 1:
         result.files["figures"] = str(run_figures(log, handles, out / "figures"))
     if meshcat is not None and handles.visualizer is not None:

@@ -24,6 +24,7 @@ from afp_drake.planning.task_frame import TASK_FRAME_SLICES, in_landing, on_cour
 from afp_drake.sim.as_laid import as_placed_course
 from afp_drake.sim.commission import commission
 from afp_drake.sim.config import PART_SCENARIO, SimulationConfig, validate_config
+from afp_drake.sim.controller_wiring import NET_NAMES
 from afp_drake.sim.diagram import AfpHandles, build_afp_diagram, set_initial_state
 from afp_drake.sim.log_signals import DIAGNOSTIC_NAMES, held, rebuild
 from afp_drake.sim.metrics import (
@@ -52,6 +53,8 @@ class RunResult:
     out_dir: Path | None = None
     files: dict[str, str] = field(default_factory=dict)
     error: BaseException | None = None
+    #: the nets' weights at the run's end, by net name (none without nets)
+    final_weights: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def collect_log(handles: AfpHandles, context) -> dict[str, np.ndarray]:
@@ -289,6 +292,11 @@ class AfpSimulation:
         if len(log["t"]) > 1:
             summary["warnings"], summary["measured"] = check_run(summary)
         result = RunResult(summary=summary, log=log, handles=self.handles)
+        result.final_weights = {
+            name: self.system(name).get_weights(self.context)
+            for name in NET_NAMES
+            if name in self.handles.systems
+        }
         if error is not None:
             summary["error"] = f"{type(error).__name__}: {error}"
             result.error = error

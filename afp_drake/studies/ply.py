@@ -9,7 +9,9 @@ lift-off) on the study runner's machinery (`studies/runner.py`: serial, a proces
 Dask; resumable: a course whose folder holds a complete run of the same configuration and
 its `as_laid.npz` is read back), with `ply.log_compaction` on, so that the run writes what
 it laid (`sim/as_laid.py`). The courses are independent runs: each starts from the
-controller's initial state (the nets' weights at their start).
+controller's initial state (the nets' weights at their start); `chained` lays them in the
+part's order, one at a time, each course's nets starting from the weights the one before
+ended with (its `weights.npz`, `controller.initial_weights`), as a cell runs.
 
 The ply is then judged (`studies/ply_quality.py`), as planned and as laid: the gap and
 overlap of each pair of adjacent courses along their length, each course's fibre angle,
@@ -28,7 +30,7 @@ tolerances. Written into the study's folder:
 from __future__ import annotations
 
 import copy
-import csv
+import dataclasses
 import re
 import sys
 import time
@@ -39,16 +41,17 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from afp_drake.errors import AfpInputError
-from afp_drake.planning.clearance import GOOD_CLEARANCE_M
 from afp_drake.sim.as_laid import AS_LAID, load_as_laid
+from afp_drake.sim.commission import commission
 from afp_drake.sim.config import PlyConfig, SimulationConfig
+from afp_drake.sim.outputs import WEIGHTS
 from afp_drake.sim.scenario import (
     course_names,
     part_courses,
+    prepare_run,
     resolve_placement,
     unreachable_courses,
 )
-from afp_drake.studies.ply_plots import ply_figures
 from afp_drake.studies.ply_quality import (
     Band,
     Compaction,
@@ -58,7 +61,7 @@ from afp_drake.studies.ply_quality import (
     start_end_errors,
     steering_radius,
 )
-from afp_drake.studies.ply_scene import write_ply_scene
+from afp_drake.studies.ply_report import write_ply
 from afp_drake.studies.runner import make_executor, make_point, run_points
 
 
@@ -95,6 +98,9 @@ class PlyPlan:
     courses: list[str]  # laid, in the part's order
     unreachable: dict[str, str] = field(default_factory=dict)  # course → why
     placement_line: str = ""
+    #: what commissioning found, once before the ply (commission.enabled, --cell real);
+    #: every course is then laid with that identified cell
+    commissioning: dict | None = None
 
 
 def plan_ply(base: SimulationConfig, selection: str = "all") -> PlyPlan:
@@ -109,6 +115,12 @@ def plan_ply(base: SimulationConfig, selection: str = "all") -> PlyPlan:
     config = copy.deepcopy(base)
     config.scenario.courses = names
     config, choice = resolve_placement(config)
+    report = None
+    if config.commission.enabled:  # a real cell commissions once, before the ply
+        done = commission(prepare_run(config), progress=False)
+        config = done.applied(config)
+        config.commission = dataclasses.replace(config.commission, enabled=False)
+        report = dict(done.report)
     if choice is not None:
         problems = choice.problems
         line = choice.describe()
@@ -118,7 +130,7 @@ def plan_ply(base: SimulationConfig, selection: str = "all") -> PlyPlan:
         line = f"placement: p_WP = {p.p_WP} m, rpy {p.rpy_WP_deg}° (as configured)"
     unreachable = {p.course: p.line() for p in problems}
     laid = [n for n, _ in course_names(config, courses) if n not in unreachable]
-    return PlyPlan(config, laid, unreachable, line)
+    return PlyPlan(config, laid, unreachable, line, report)
 
 
 def course_config(plan: PlyPlan, name: str) -> SimulationConfig:
@@ -140,6 +152,7 @@ class PlyResult:
     out_dir: Path | None = None
     ran: int = 0
     wall_time_s: float = 0.0
+    chained: bool = False  # the nets' weights carried from course to course
     cpu_time_s: float = 0.0  # the runs' own CPU time, summed
     plan: PlyPlan | None = None
     verdict: dict = field(default_factory=dict)
@@ -154,9 +167,11 @@ def lay_ply(
     executor: str = "dask",
     progress: bool = True,
     keep_logs: bool = False,
+    chained: bool = False,
 ) -> PlyResult:
     """Lays the ply's courses (module doc) and writes its report into `out` (each run's
-    log.npz too with `keep_logs`)."""
+    log.npz too with `keep_logs`). `chained`: in the part's order, one at a time, each
+    course's nets starting from the weights the course before ended with."""
     t0 = time.perf_counter()
     out = Path(out)
     plan = plan_ply(base, courses)
@@ -166,19 +181,43 @@ def lay_ply(
             print(f"ply: {name} cannot be laid: {why}", file=sys.stderr)
     if not plan.courses:
         raise AfpInputError("ply: none of the courses asked for can be laid at this placement")
-    points = [
-        make_point({"course": name}, course_config(plan, name), f"course {name}", run_id=name)
-        for name in plan.courses
-    ]
     with make_executor(workers, scheduler, kind=executor) as ex:
-        summaries, ran = run_points(
-            points, out, ex, keep_logs, progress=progress, name="ply", needs=(AS_LAID,)
-        )
+        if chained:
+            summaries, ran = _lay_chained(plan, out, ex, keep_logs, progress)
+        else:
+            points = [
+                make_point({"course": name}, course_config(plan, name), f"course {name}", name)
+                for name in plan.courses
+            ]
+            summaries, ran = run_points(
+                points, out, ex, keep_logs, progress=progress, name="ply", needs=(AS_LAID,)
+            )
     result = judge_ply(out, plan, summaries)
+    result.chained = chained
     result.ran = ran
     result.wall_time_s = time.perf_counter() - t0
     write_ply(result)
     return result
+
+
+def _lay_chained(plan: PlyPlan, out: Path, ex, keep_logs: bool, progress: bool):
+    """The courses in order, each a run whose nets start from the weights the run before
+    ended with (its weights.npz; after a failed course, from the seeded pattern again)."""
+    summaries: dict[str, dict] = {}
+    ran, previous = 0, ""
+    for name in plan.courses:
+        config = course_config(plan, name)
+        config.controller.initial_weights = previous
+        point = make_point({"course": name}, config, f"course {name}", run_id=name)
+        done, n = run_points(
+            [point], out, ex, keep_logs, progress=progress, name="ply", needs=(AS_LAID,)
+        )
+        summaries |= done
+        ran += n
+        weights = out / "runs" / name / WEIGHTS
+        ok = not done[name].get("error") and weights.exists()
+        previous = str(weights.resolve()) if ok else ""
+    return summaries, ran
 
 
 def judge_ply(out: Path, plan: PlyPlan, summaries: dict[str, dict]) -> PlyResult:
@@ -193,6 +232,7 @@ def judge_ply(out: Path, plan: PlyPlan, summaries: dict[str, dict]) -> PlyResult
         row["path_rmse_mm"] = 1e3 * float(summary.get("rmse_xyz_m", np.nan))
         row["force_rmse_pct"] = float(summary.get("force_rmse_pct", np.nan))
         row["sensor_force_rmse_pct"] = float(summary.get("sensor_force_rmse_pct", np.nan))
+        row["landing_overshoot_pct"] = float(summary.get("landing_overshoot_max_pct", np.nan))
         row["motion_clearance_mm"] = 1e3 * float(summary.get("motion_clearance_m", np.nan))
         row["arm_clearance_mm"] = 1e3 * float(summary.get("arm_clearance_m", np.nan))
         row["arm_clearance_where"] = _least_clearance_where(summary)
@@ -342,146 +382,3 @@ def _verdict(rows: list[dict], pairs: list[dict], ply: PlyConfig) -> dict:
 def _nanmin(values) -> float:
     a = np.array(values, dtype=float)
     return float(np.nanmin(a)) if np.isfinite(a).any() else float("nan")
-
-
-def _write_csv(rows: list[dict], path: Path) -> None:
-    keys: list[str] = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _cell(r.get(k, "")) for k in keys})
-
-
-def _cell(v):
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return v
-
-
-def _f(v, digits=3) -> str:
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        return str(v)
-    if np.isinf(v):
-        return "∞" if v > 0 else "−∞"
-    return "n/a" if np.isnan(v) else f"{v:.{digits}g}"
-
-
-def write_ply(result: PlyResult) -> None:
-    """ply.csv, ply_pairs.csv, ply.md and the two figures into the study's folder."""
-    out = result.out_dir
-    _write_csv(result.courses, out / "ply.csv")
-    _write_csv(result.pairs, out / "ply_pairs.csv")
-    figures = ply_figures(result, out)
-    if any(r["status"] == "laid" for r in result.courses):
-        write_ply_scene(result, *part_in_world(result.plan.config))
-    (out / "ply.md").write_text(ply_markdown(result, figures))
-
-
-def part_in_world(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The part's triangles where the plant has it (its placement and any pose error):
-    vertices (N × 3, m, W) and faces (M × 3)."""
-    mesh, _ = part_courses(config)
-    part = config.cell.part
-    X_WP = part.pose_error.applied_to(part.placement.X_WP())
-    vertices = X_WP.multiply(np.asarray(mesh.mesh.vertices, dtype=float).T).T
-    return vertices, np.asarray(mesh.mesh.faces, dtype=np.int32)
-
-
-def ply_markdown(result: PlyResult, figures: list[str]) -> str:
-    ply = result.plan.config.ply
-    v = result.verdict
-    tol = (
-        f"gap ≤ {ply.gap_tolerance * 1e3:g} mm, overlap ≤ {ply.overlap_tolerance * 1e3:g} mm, "
-        f"start/end within {ply.start_end_tolerance * 1e3:g} mm, compaction: ≥ {ply.band_pct:g} % "
-        f"of the band width at ≥ {ply.pressure_fraction:g} × its mean pressure along ≥ "
-        f"{ply.length_pct:g} % of the course"
-    )
-    lines = [
-        "# Ply",
-        "",
-        f"{result.plan.placement_line}",
-        "",
-        f"Courses: {v['courses_laid']} laid of {v['courses_asked']} asked "
-        f"({v['courses_unreachable']} unreachable, {v['courses_failed']} failed). "
-        f"Tolerances: {tol}.",
-        "",
-        f"- adjacent pairs within the gap and overlap tolerances: {v['pairs_pass']} of "
-        f"{v['pairs']}",
-        f"- courses starting and ending within tolerance: {v['start_end_pass']} of "
-        f"{v['courses_laid']}",
-        f"- courses compacted: {v['compaction_pass']} of {v['courses_laid']}",
-        "- as-laid gap against as-planned, largest difference: "
-        f"{_f(v['laid_minus_planned_max_mm'])} mm",
-        "- planned motions (approach, descent, lay, unload, retract) clear of the part: the "
-        f"roller, where it does not press, by at least {_f(v['motion_clearance_min_mm'])} mm; "
-        f"the arm and head everywhere by at least {_f(v['arm_clearance_min_mm'])} mm "
-        f"(distances past {GOOD_CLEARANCE_M * 1e3:.0f} mm count as {GOOD_CLEARANCE_M * 1e3:.0f})",
-        f"- wall time {result.wall_time_s / 60:.1f} min ({result.ran} runs now), the runs' CPU "
-        f"{result.cpu_time_s / 60:.1f} min",
-        "",
-        "## Adjacent courses (mm; gap > 0, overlap < 0)",
-        "",
-        "| pair | planned max gap | planned max overlap | laid max gap | laid max overlap | "
-        "laid p05 / p50 / p95 | laid over tolerance (m) | laid − planned max | pass |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for p in result.pairs:
-        if "not_laid" in p:
-            cells = [p["pair"]] + [""] * 7 + [f"**no** ({p['not_laid']} not laid)"]
-            lines.append("| " + " | ".join(cells) + " |")
-            continue
-        over = p["laid_gap_over_tolerance_m"] + p["laid_overlap_over_tolerance_m"]
-        cells = [
-            p["pair"],
-            _f(p["planned_max_gap_mm"]),
-            _f(p["planned_max_overlap_mm"]),
-            _f(p["laid_max_gap_mm"]),
-            _f(p["laid_max_overlap_mm"]),
-            f"{_f(p['laid_p05_mm'])} / {_f(p['laid_p50_mm'])} / {_f(p['laid_p95_mm'])}",
-            _f(over),
-            _f(p["laid_minus_planned_max_mm"]),
-            "yes"
-            if p["pass"]
-            else "**no**"
-            if p["laid_side_by_side_m"] >= 0.5 * p["planned_side_by_side_m"]
-            else "**no** (not side by side as laid)",
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        "## Courses",
-        "",
-        "| course | status | path RMSE mm | force RMSE % (F/T) | start along / across mm | "
-        "end along / across mm | fibre angle max ° | steering radius min m (planned / laid) | "
-        "compacted width min / median % | compacted length % | arm and head least clearance mm "
-        "| pass |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in result.courses:
-        if r["status"] != "laid":
-            lines.append(f"| {r['course']} | {r['status']} |  |  |  |  |  |  |  |  |  | **no** |")
-            continue
-        ok = r.get("start_end_pass") and r.get("compaction_pass")
-        cells = [
-            r["course"],
-            "laid",
-            _f(r["path_rmse_mm"]),
-            f"{_f(r['force_rmse_pct'])} ({_f(r.get('sensor_force_rmse_pct'))})",
-            f"{_f(r['start_along_mm'])} / {_f(r['start_across_mm'])}",
-            f"{_f(r['end_along_mm'])} / {_f(r['end_across_mm'])}",
-            _f(r["fibre_angle_max_deg"]),
-            f"{_f(r['steering_radius_min_planned_m'])} / {_f(r['steering_radius_min_laid_m'])}",
-            f"{_f(r.get('compacted_width_min_pct'))} / {_f(r.get('compacted_width_median_pct'))}",
-            _f(r.get("compacted_length_pct")),
-            f"{_f(r.get('arm_clearance_mm'), 2)} ({r.get('arm_clearance_where', '')})",
-            "yes" if ok else "**no**",
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += [""] + [f"![{name}]({name})" for name in figures]
-    lines += ["", "The ply as laid in 3-D (Meshcat, one page): [ply.html](ply.html)", ""]
-    return "\n".join(lines)

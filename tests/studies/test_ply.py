@@ -1,7 +1,10 @@
 """A short ply on the bundled blade: two neighbouring courses trimmed to 0.1 m, laid, judged
 and resumed; a course out of reach reported, not run; serial and Dask plies alike."""
 
+import dataclasses
 import filecmp
+import json
+import shutil
 
 import numpy as np
 import pytest
@@ -11,8 +14,9 @@ from afp_drake import DATA_DIR
 from afp_drake.cell.compaction import band_centre
 from afp_drake.sim.log_signals import DIAGNOSTICS_EVERY
 from afp_drake.sim.resolve import resolve_config
-from afp_drake.studies.ply import course_config, lay_ply, part_in_world, plan_ply
+from afp_drake.studies.ply import course_config, lay_ply, plan_ply
 from afp_drake.studies.ply_quality import Band
+from afp_drake.studies.ply_report import part_in_world
 from afp_drake.studies.ply_scene import ply_scene
 
 SHORT = {
@@ -125,6 +129,78 @@ def test_a_ply_resumes(ply):
     )
     assert again.ran == 0
     assert (ply.out_dir / "ply.csv").read_text().splitlines()[1:] == before.splitlines()[1:]
+
+
+def test_a_chained_ply_carries_the_nets_weights(ply, tmp_path):
+    out = tmp_path / "chained"
+    shutil.copytree(ply.out_dir, out)
+    chained = lay_ply(
+        out,
+        short_ply_base(),
+        "T20-T21",
+        executor="serial",
+        progress=False,
+        keep_logs=True,
+        chained=True,
+    )
+    # T20 starts from the seeded pattern as before (read back); T21 from T20's end
+    assert chained.ran == 1 and chained.chained
+    start = out / "runs" / "T20" / "weights.npz"
+    assert str(start.resolve()) in (out / "runs" / "T21" / "config.yaml").read_text()
+    saved = np.load(start)["nn_position"]
+    log = np.load(out / "runs" / "T21" / "log.npz")
+    first = log["nn_position_weight_norm"][0]
+    assert np.allclose(first, np.linalg.norm(saved, axis=1), rtol=1e-9)
+    independent = np.load(ply.out_dir / "runs" / "T21" / "log.npz")
+    assert not np.allclose(independent["nn_position_weight_norm"][0], first)
+    assert "Chained" in (out / "ply.md").read_text()
+    assert {r["course"]: r["status"] for r in chained.courses} == {"T20": "laid", "T21": "laid"}
+
+
+def test_a_real_cell_is_commissioned_once_for_the_ply(monkeypatch):
+    import afp_drake.studies.ply as ply_module
+
+    calls = []
+
+    class Found:  # what commissioning returns: the identified cell, applied to a config
+        report = {"steps": ["part registration"]}
+
+        def applied(self, config):
+            out = dataclasses.replace(config)
+            out.cell = dataclasses.replace(
+                config.cell,
+                identified=dataclasses.replace(
+                    config.cell.identified,
+                    part_p_WP=[0.381, -0.008, 0.159],
+                    part_rpy_WP_deg=[0.0, 0.0, 90.0],
+                ),
+            )
+            return out
+
+    def fake_commission(run, progress=True):
+        calls.append(run.config.scenario.courses)
+        return Found()
+
+    monkeypatch.setattr(ply_module, "commission", fake_commission)
+    base = short_ply_base(**{"commission.enabled": True})
+    plan = plan_ply(base, "T20-T21")
+    assert calls == [["T20", "T21"]]  # once, over the ply's courses
+    config = course_config(plan, "T21")
+    assert not config.commission.enabled  # each course lays with what was found
+    assert config.cell.identified.part_p_WP == [0.381, -0.008, 0.159]
+    assert plan.commissioning == {"steps": ["part registration"]}
+
+
+@pytest.mark.slow
+def test_a_real_cell_ply_lays_with_one_commissioning(tmp_path):
+    base = resolve_config("part", 1, "pid-nn", None, SHORT, (), None, "real").config
+    result = lay_ply(tmp_path, base, "T20-T21", executor="serial", progress=False)
+    assert result.verdict["courses_laid"] == 2
+    text = (tmp_path / "ply.md").read_text()
+    assert "Commissioned once before the ply" in text and "part at p_WP" in text
+    for name in ("T20", "T21"):
+        summary = json.loads((tmp_path / "runs" / name / "summary.json").read_text())
+        assert "commissioning" not in summary  # the course did not commission again
 
 
 def test_a_course_out_of_reach_is_reported_not_run():
