@@ -451,7 +451,8 @@ class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
 
     # --- inspection and reset ----------------------------------------------------------
     def initial_weights(self) -> np.ndarray:
-        """The seeded initial weight pattern, (n, 34), layout in neural_net.py."""
+        """The initial weights, (n, 34), layout in neural_net.py: the seeded pattern, or
+        the `initial_weights` given."""
         return self._initial_weights.copy()
 
     def get_weights(self, context: Context) -> np.ndarray:
@@ -478,7 +479,7 @@ class BackpropCompensator(CompiledPath, OneChannelPath, ParameterizedSystem):
         return {name: rows[i].copy() for i, name in enumerate(SIGNAL_NAMES)}
 
     def reset(self, context: Context) -> None:
-        """Writes the initial state into `context`: the seeded weight pattern, no history,
+        """Writes the initial state into `context`: the initial weights, no history,
         ĝ = plant_sign (as constructed), guard cleared."""
         own = self._own_context(context)
         own.SetDiscreteState(self._weights_index, self._initial_weights.ravel())

@@ -394,3 +394,25 @@ def test_set_weights_checks_the_shape():
     dut = make(2)
     with pytest.raises(AfpInputError, match="weights must have shape"):
         dut.set_weights(dut.CreateDefaultContext(), np.zeros((3, nn.N_WEIGHTS)))
+
+
+def test_given_initial_weights_are_the_start_and_what_reset_restores():
+    start = nn.initial_weights(2, 7, "pattern") + 0.25
+    dut = make(2, initial_weights=start, seed=5)
+    h = Harness(dut, learning_enabled=1.0)
+    assert_allclose(dut.get_weights(h.context), start)  # not the seed's pattern
+    assert_allclose(dut.initial_weights(), start)
+    assert not np.allclose(start, nn.initial_weights(2, 5, "zero"))
+    h.set_inputs(np.full(2, 0.3), np.zeros(2), np.ones(2))
+    for _ in range(10):
+        h.step()
+    dut.reset(h.context)
+    assert_allclose(dut.get_weights(h.context), start)
+    start[0, 0] = 99.0  # the block keeps its own copy
+    assert dut.initial_weights()[0, 0] != 99.0
+
+
+@pytest.mark.parametrize("bad", [np.zeros((3, nn.N_WEIGHTS)), np.full((2, nn.N_WEIGHTS), np.nan)])
+def test_initial_weights_must_be_n_by_34_finite(bad):
+    with pytest.raises(AfpInputError, match="initial_weights must be 2 × 34 finite"):
+        make(2, initial_weights=bad)
