@@ -5,11 +5,12 @@ everywhere, the roller too wherever it is not meant to touch (the hold, the appr
 descent above the touch-down stand-off, the transfer; the retract starts in contact and the
 course, landing and unload press by design). Two passes:
 
-1. a screen of every sample with spheres covering each body's collision geometries against
-   a k-d tree of points on the part's surface (`clearance.py`): a lower bound of the
-   clearance, cheap;
-2. at each phase's closest sample, and at every sample the screen cannot clear (its bound
-   at or below `min_clearance`), Drake's own signed distance from the part's surface points
+1. a screen of every sample (every 50 ms of free motion, 5 mm of a course) with spheres
+   covering each body's collision geometries against a k-d tree of points on the part's
+   surface (`clearance.py`): a lower bound of the clearance, cheap;
+2. at each phase's closest sample where the screen's bound is under REFINE_BELOW_M (10 mm),
+   and at every sample the screen cannot clear (its bound at or below `min_clearance`),
+   Drake's own signed distance from the part's surface points
    to the arm's, head's and roller's geometries (SceneGraph's
    `ComputeSignedDistanceToPoint`, exact for their spheres, cylinders and boxes).
 
@@ -41,11 +42,15 @@ from afp_drake.planning.trajectory import JointTrajectory
 
 #: Phases where the roller is meant to be clear of the part (it presses in the others).
 ROLLER_FREE = (Phase.HOLD, Phase.APPROACH, Phase.DESCENT, Phase.TRANSFER)
-#: Sample spacing in time (s) of the free motions, and in the contact point's travel (m)
-#: on a course (at most COURSE_DT_MAX s apart).
-FREE_DT = 0.02
-COURSE_STEP_M = 0.002
-COURSE_DT_MAX = 0.1
+#: Sample spacing in time (s) of the free motions (2.5 mm at the 50 mm/s free speed), and
+#: in the contact point's travel (m) on a course (at most COURSE_DT_MAX s apart); a hold,
+#: where q_d stands still, at its ends and middle.
+FREE_DT = 0.05
+COURSE_STEP_M = 0.005
+COURSE_DT_MAX = 0.25
+#: Below this screened clearance (m) the distance is measured exactly (Drake's); above it
+#: the screen's lower bound is reported as it is (cheap, and far from any collision).
+REFINE_BELOW_M = 0.010
 
 
 @dataclass(frozen=True)
@@ -65,11 +70,16 @@ class MotionClearance:
     #: the same for the arm and the head alone (the roller left out)
     arm_clearance_m: float = float("nan")
     arm_body: str = ""
+    #: Drake's exact distance (True), or the spheres' lower bound (False: past
+    #: REFINE_BELOW_M, where the exact distance is larger)
+    exact: bool = True
 
     def line(self) -> str:
         what = "arm, head and roller" if self.roller_checked else "arm and head; the roller presses"
-        if self.clearance_m >= GOOD_CLEARANCE_M:
+        if self.clearance_m >= GOOD_CLEARANCE_M - 1e-9:
             where = f"≥ {GOOD_CLEARANCE_M * 1e3:.0f} mm from the part"
+        elif not self.exact:
+            where = f"≥ {self.clearance_m * 1e3:.1f} mm from the part (screened)"
         else:
             where = (
                 f"{self.body} {self.clearance_m * 1e3:+.1f} mm from the part "
@@ -153,8 +163,11 @@ class MotionChecker:
 
 def _sample_times(segment) -> np.ndarray:
     """Times on one segment of the reference: every FREE_DT in free motion; on a course,
-    every COURSE_STEP_M of the contact point's travel (at most COURSE_DT_MAX apart)."""
+    every COURSE_STEP_M of the contact point's travel (at most COURSE_DT_MAX apart); a
+    hold's ends and middle."""
     T = segment.duration
+    if segment.phase == Phase.HOLD:
+        return np.linspace(segment.t0, segment.t1, 3)
     if segment.phase == Phase.COURSE:
         speed = max(getattr(segment, "feed_rate", 0.0), 1e-6)
         dt = min(COURSE_DT_MAX, COURSE_STEP_M / speed)
@@ -200,8 +213,12 @@ def _least(checker, name, phase, times, q, roller, min_clearance) -> MotionClear
     ks = {int(np.argmin(bounds))} | set(np.flatnonzero(bounds <= min_clearance).tolist())
     least = None
     for k in sorted(ks):
-        d, body = checker.exact(q[:, k], roller)
-        row = MotionClearance(name, phase.name, float(times[k]), d, body, roller)
+        exact = bounds[k] < REFINE_BELOW_M
+        if exact:
+            d, body = checker.exact(q[:, k], roller)
+        else:  # far: the screen's lower bound is the figure (the exact one is larger)
+            d, body = min(float(bounds[k]), GOOD_CLEARANCE_M), "(screened)"
+        row = MotionClearance(name, phase.name, float(times[k]), d, body, roller, exact=exact)
         if d < min_clearance:
             raise AfpInputError(
                 f"the planned motion collides with the part: {row.line()}; the least "

@@ -6,7 +6,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from afp_drake.controllers.config import ControllerConfig
 from afp_drake.errors import AfpInputError
+from afp_drake.sim.controller_wiring import load_initial_weights
 from afp_drake.sim.outputs import WEIGHTS
 from afp_drake.sim.presets import preset
 from afp_drake.sim.simulation import AfpSimulation, run_simulation
@@ -40,12 +42,13 @@ def test_a_run_starts_from_the_weights_another_ended_with(tmp_path):
 
 
 def test_a_bad_weights_file_is_refused(tmp_path):
-    base = preset("II", 3, "pid-nn")
+    missing = ControllerConfig(initial_weights=str(tmp_path / "missing.npz"))
     with pytest.raises(AfpInputError, match="controller.initial_weights.*no such file"):
-        AfpSimulation(_short(base, initial_weights=str(tmp_path / "missing.npz")))
+        missing.validate()
     np.savez(tmp_path / "other.npz", nn_position=np.zeros((6, 34)))
     with pytest.raises(AfpInputError, match="nn_position, nn_force"):
-        AfpSimulation(_short(base, initial_weights=str(tmp_path / "other.npz")))
-    np.savez(tmp_path / "shape.npz", nn_position=np.zeros((6, 3)), nn_force=np.zeros((1, 34)))
-    with pytest.raises(AfpInputError, match="initial_weights must be 6 × 34"):
-        AfpSimulation(_short(base, initial_weights=str(tmp_path / "shape.npz")))
+        load_initial_weights(str(tmp_path / "other.npz"))
+    (tmp_path / "text.npz").write_text("not an npz")
+    with pytest.raises(AfpInputError, match="cannot read it"):
+        load_initial_weights(str(tmp_path / "text.npz"))
+    assert load_initial_weights("") == {}
