@@ -213,7 +213,7 @@ def _least(checker, name, phase, times, q, roller, min_clearance) -> MotionClear
     ks = {int(np.argmin(bounds))} | set(np.flatnonzero(bounds <= min_clearance).tolist())
     least = None
     for k in sorted(ks):
-        exact = bounds[k] < REFINE_BELOW_M
+        exact = bool(bounds[k] < REFINE_BELOW_M)
         if exact:
             d, body = checker.exact(q[:, k], roller)
         else:  # far: the screen's lower bound is the figure (the exact one is larger)

@@ -2,6 +2,7 @@
 to a plate under the roller, the bundled plan's descent at its touch-down stand-off, and a
 plan that runs into the part refused with the course named."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +79,7 @@ def test_the_bundled_plan_descends_to_its_touchdown_standoff(planned):
         assert not by_phase[phase].roller_checked
         assert by_phase[phase].clearance_m > 0.02
     assert {r.course for r in rows} == {"T36"}
+    json.dumps([r.as_dict() for r in rows])  # plain types: the summary and a sweep's rows
 
 
 def test_a_plan_into_the_part_names_the_course(planned):
