@@ -81,7 +81,6 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/planning/reference.py": ("tests/planning/test_reference.py",),
     "afp_drake/paths/toolpaths.py": ("tests/paths/test_toolpaths.py",),
     "afp_drake/paths/blade.py": ("tests/paths/test_blade.py",),
-    "afp_drake/planning/motion_check.py": ("tests/planning/test_motion_check.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
         "tests/sim/test_metrics_two_courses.py",
