@@ -102,14 +102,20 @@ def build_slider_press(
 @lru_cache(maxsize=16)
 def _compression(radius, width, modulus, dissipation, mu_s, mu_d, hint, force) -> float:
     roller = RollerConfig(radius, width, modulus, dissipation, mu_s, mu_d, hint)
+    _, z_C, _ = _settled(roller, force)
+    return float(-z_C)
+
+
+def _settled(roller: RollerConfig, force: float):
+    """The rig pressing `roller` with `force` (N) on a flat plate for 1 s: its plant, the
+    contact frame C's height over the plate (m) and the ContactResults there."""
     with tempfile.TemporaryDirectory() as tmp:
         rig = build_slider_press(make_plate(Path(tmp) / "plate.stl"), force, roller)
         rig.simulator.AdvanceTo(1.0)
         pc = rig.plant.GetMyContextFromRoot(rig.simulator.get_context())
-        z_C = rig.plant.CalcRelativeTransform(
-            pc, rig.plant.world_frame(), rig.contact_frame
-        ).translation()[2]
-    return float(-z_C)
+        X_WC = rig.plant.CalcRelativeTransform(pc, rig.plant.world_frame(), rig.contact_frame)
+        results = rig.plant.get_contact_results_output_port().Eval(pc)
+    return rig.plant, float(X_WC.translation()[2]), results
 
 
 def roller_compression(roller: RollerConfig, force: float) -> float:
@@ -147,12 +153,7 @@ class PressedPatch:
 def pressed_patch(roller: RollerConfig, force: float, samples: int = 81) -> PressedPatch:
     """The rig pressing `roller` with `force` (N) for 1 s, measured on Drake's contact
     surface (ContactResults)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        rig = build_slider_press(make_plate(Path(tmp) / "plate.stl"), force, roller)
-        rig.simulator.AdvanceTo(1.0)
-        pc = rig.plant.GetMyContextFromRoot(rig.simulator.get_context())
-        z_C = rig.plant.CalcRelativeTransform(pc, rig.plant.world_frame(), rig.contact_frame)
-        results = rig.plant.get_contact_results_output_port().Eval(pc)
+    _, z_C, results = _settled(roller, force)
     info = results.hydroelastic_contact_info(0)
     surface = info.contact_surface()
     vertices, values, triangles = surface_triangles(surface)
@@ -164,7 +165,7 @@ def pressed_patch(roller: RollerConfig, force: float, samples: int = 81) -> Pres
     f = abs(float(info.F_Ac_W().translational()[2]))
     return PressedPatch(
         force=f,
-        delta=float(-z_C.translation()[2]),
+        delta=-z_C,
         contact_length=float(extent[0]),
         contact_width=float(extent[1]),
         peak_pressure=float(values.max()),

@@ -27,7 +27,6 @@ class FastIk(DlsIk):
         spheres = _link_spheres(cell)
         self.sphere_centres = [(body, c.T) for body, c, _ in spheres]
         self.radii = np.concatenate([r for _, _, r in spheres])
-        self.max_radius = float(self.radii.max())
 
     def clearance(self, q: np.ndarray, tree: cKDTree, X_PW: RigidTransform) -> float:
         """Smallest distance (m) from the links' and head's spheres to the part's points."""
@@ -36,11 +35,16 @@ class FastIk(DlsIk):
             (X_PW @ self.plant.EvalBodyPoseInWorld(self.context, body)).multiply(c_B)
             for body, c_B in self.sphere_centres
         ]
-        # Farther than a comfortable clearance is as good as far: the bound makes the
-        # query cheap for the links away from the part.
-        bound = GOOD_CLEARANCE_M + self.max_radius
-        d, _ = tree.query(np.concatenate(centres, axis=1).T, distance_upper_bound=bound)
-        return float(np.min(np.minimum(d, bound) - self.radii))
+        return sphere_clearance(tree, np.concatenate(centres, axis=1).T, self.radii)
+
+
+def sphere_clearance(tree: cKDTree, centres: np.ndarray, radii: np.ndarray) -> float:
+    """Smallest distance (m) from spheres (centres k × 3, radii k) to the points of `tree`,
+    at most GOOD_CLEARANCE_M: farther than a comfortable clearance is as good as far, and
+    the bound makes the query cheap for the spheres away from the part."""
+    bound = GOOD_CLEARANCE_M + float(radii.max())
+    d, _ = tree.query(centres, distance_upper_bound=bound)
+    return float(np.min(np.minimum(d, bound) - radii))
 
 
 def _link_spheres(cell: CellHandles) -> list[tuple[object, np.ndarray, np.ndarray]]:

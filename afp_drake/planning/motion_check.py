@@ -36,7 +36,12 @@ from afp_drake.cell.config import CellConfig
 from afp_drake.cell.plant import add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.paths.mesh_io import PartMesh
-from afp_drake.planning.clearance import GOOD_CLEARANCE_M, link_spheres, part_points
+from afp_drake.planning.clearance import (
+    GOOD_CLEARANCE_M,
+    link_spheres,
+    part_points,
+    sphere_clearance,
+)
 from afp_drake.planning.reference import Phase
 from afp_drake.planning.trajectory import JointTrajectory
 
@@ -132,10 +137,7 @@ class MotionChecker:
     def screen(self, q: np.ndarray, roller: bool) -> float:
         """A lower bound of the clearance (m) at q, the roller counted or not: covering
         spheres to the part's points (at most GOOD_CLEARANCE_M: farther counts as far)."""
-        c, r = self._centres(q, roller)
-        bound = GOOD_CLEARANCE_M + float(r.max())
-        d, _ = self.tree.query(c, distance_upper_bound=bound)
-        return float(np.min(np.minimum(d, bound) - r))
+        return sphere_clearance(self.tree, *self._centres(q, roller))
 
     def exact(self, q: np.ndarray, roller: bool) -> tuple[float, str]:
         """Drake's signed distance (m) from the part's points to the nearest geometry at q

@@ -57,8 +57,10 @@ def ply_scene(meshcat: Meshcat, result, part_vertices_W: np.ndarray, part_faces:
     meshcat.SetTriangleMesh("/part", part_vertices_W.T, part_faces.T, PART_GREY)
     runs = result.out_dir / "runs"
     laid = [r for r in result.courses if r["status"] == "laid"]
+    centres = []
     for k, row in enumerate(laid):
         a = load_as_laid(runs / row["course"] / AS_LAID)
+        centres.append(a["centre"])
         band = Band(row["course"], a["centre"], a["normal"], float(a["band_width"]))
         rgba = TEAL[k % 2] if row.get("compaction_pass") else ORANGE
         add_tow(meshcat, f"/as_laid/{row['course']}", band, rgba)
@@ -69,7 +71,7 @@ def ply_scene(meshcat: Meshcat, result, part_vertices_W: np.ndarray, part_faces:
             f"/planned/{row['course']}", cloud, PLANNED_DOT_M, Rgba(0.0, 0.0, 0.0, 1.0)
         )
     if laid:
-        centres = np.vstack([load_as_laid(runs / r["course"] / AS_LAID)["centre"] for r in laid])
+        centres = np.vstack(centres)
         middle = centres.mean(axis=0)
         span = float(np.ptp(centres, axis=0).max())
         # seen along the approach axis (from above the skin), a little from the side
