@@ -15,6 +15,8 @@ CONTROLLERS = ("pid", "pid-nn", "pid-tuned", "pid-tuned-nn", "pid-nn-lyapunov")
 
 
 #: What each controller preset is (`--help`, docs/cli.md, the run summary).
+#: controller.friction_velocity: the velocity the friction model is evaluated at.
+FRICTION_VELOCITIES = ("desired", "measured")
 CONTROLLER_HELP = {
     "pid": "PID/PI, the paper's joint PID gains",
     "pid-nn": "PID/PI + NN compensators, the paper's joint PID gains",
@@ -193,6 +195,11 @@ class ControllerConfig:
     #: cell.identified.friction_*: afp-drake commission or simulate --commission).
     friction_feedforward: bool = False
     friction_smoothing_velocity: float = 0.02  # rad/s, v_ε of the feed-forward's tanh
+    #: The joint velocity the friction model is evaluated at: "desired" (q̇_d, a pure
+    #: feed-forward, zero while the reference rests) or "measured" (the encoders' q̇, as
+    #: the PID's derivative reads it: model-based friction compensation, which also acts
+    #: while a joint creeps against the reference at rest).
+    friction_velocity: str = "desired"
     #: The nets' weights to start from: a run's weights.npz (its nets' weights at its end),
     #: as a cell laying courses in sequence carries them (`afp-drake ply --chained`);
     #: empty: the seeded initial pattern (`nn_*.seed`).
@@ -252,6 +259,11 @@ class ControllerConfig:
         if not (np.isfinite(v) and 1e-4 <= v <= 1.0):
             raise AfpInputError(
                 f"controller.friction_smoothing_velocity = {v!r} must be in [1e-4, 1] rad/s"
+            )
+        if self.friction_velocity not in FRICTION_VELOCITIES:
+            raise AfpInputError(
+                f"controller.friction_velocity = {self.friction_velocity!r} must be one of "
+                f"{', '.join(FRICTION_VELOCITIES)}"
             )
         w = self.observer_bandwidth
         if not (np.isfinite(w) and 0 < w <= 500.0):

@@ -1,5 +1,6 @@
-"""Joint friction feed-forward from the identified friction model (docs/commissioning.md):
-beside the paper's blocks, off by default (`controller.friction_feedforward`)."""
+"""Joint friction compensation from the identified friction model (docs/commissioning.md):
+beside the paper's blocks, off by default (`controller.friction_feedforward`), evaluated at
+the desired or the measured joint velocity (`controller.friction_velocity`)."""
 
 from __future__ import annotations
 
@@ -10,13 +11,14 @@ from afp_drake.errors import AfpInputError
 
 
 class FrictionFeedforward(LeafSystem):
-    """τ_ff = F_v v_d + [F_c + (F_s − F_c) exp(−(v_d / v_s)²)] tanh(v_d / v_ε), per joint:
-    the friction the identified model (`cell.identified.friction_*`) expects at the desired
-    joint velocity, added to the drives' torque; tanh replaces sign(v_d) so that the
-    torque is smooth through a reversal (v_ε: `controller.friction_smoothing_velocity`).
+    """τ_ff = F_v v + [F_c + (F_s − F_c) exp(−(v / v_s)²)] tanh(v / v_ε), per joint:
+    the friction the identified model (`cell.identified.friction_*`) expects at the joint
+    velocity v, added to the drives' torque; tanh replaces sign(v) so that the torque is
+    smooth through a reversal (v_ε: `controller.friction_smoothing_velocity`).
 
     Input ports:
-        v_d (n, rad/s): the desired joint velocities.
+        v (n, rad/s): the joint velocities the model is evaluated at: the desired q̇_d
+            (a feed-forward) or the encoders' q̇ (`controller.friction_velocity`).
     Output ports:
         tau_ff (n, N·m): the feed-forward torque.
     No state; the model's parameters are fixed at construction.
@@ -35,16 +37,16 @@ class FrictionFeedforward(LeafSystem):
         if (self._vs <= 0).any() or not smoothing_velocity > 0:
             raise AfpInputError("FrictionFeedforward: the velocities v_s and v_ε must be > 0")
         self._eps = float(smoothing_velocity)
-        self._v_d = self.DeclareVectorInputPort("v_d", n)
+        self._v_in = self.DeclareVectorInputPort("v", n)
         self.DeclareVectorOutputPort("tau_ff", n, self._calc)
 
-    def torque(self, v_d: np.ndarray) -> np.ndarray:
-        v = np.array(v_d, float)
+    def torque(self, v: np.ndarray) -> np.ndarray:
+        v = np.array(v, float)
         level = self._c + (self._s - self._c) * np.exp(-((v / self._vs) ** 2))
         return self._v * v + level * np.tanh(v / self._eps)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.torque(self._v_d.Eval(context)))
+        output.SetFromVector(self.torque(self._v_in.Eval(context)))
 
 
 def from_identified(

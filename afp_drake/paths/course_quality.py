@@ -15,8 +15,8 @@ from scipy.spatial import cKDTree
 
 
 def _distances_to(points: np.ndarray, line: np.ndarray) -> np.ndarray:
-    """Distance from each point to the polyline `line`, NaN where the nearest place is
-    one of its end points."""
+    """Distance from each point to the polyline `line`, NaN where the nearest of its
+    vertices is one of its end points (on a dense course: past its ends)."""
     tree = cKDTree(line)
     _, j = tree.query(points)
     best = np.full(len(points), np.inf)

@@ -225,7 +225,8 @@ def _add_mixer(
                 joint_damping(model) if c.dynamics_feedforward else None,
             ),
         )
-        builder.Connect(refs.v_d, ff.GetInputPort("v_d"))
+        measured = c.friction_velocity == "measured"
+        builder.Connect(refs.v if measured else refs.v_d, ff.GetInputPort("v"))
         feedforward.append(ff.GetOutputPort("tau_ff"))
         if observer is not None:  # the observer corrects what the friction model misses
             builder.Connect(ff.GetOutputPort("tau_ff"), observer.GetInputPort("tau_model"))

@@ -91,8 +91,12 @@ CASES: dict[str, tuple[str, dict]] = {
 #: The cases run again with commissioning first (`afp-drake commission`: the tool load,
 #: the F/T offsets, the part's pose by touch and the joints' friction identified from the
 #: cell's own sensors, the identified cell in the controller's models and the courses
-#: planned on the registered part): the same disturbance, side by side.
-COMMISSIONED = ("part_pose", "payload", "ft_bias", "joint_friction")
+#: planned on the registered part): the same disturbance, side by side. `nominal+commission`
+#: is the undisturbed cell commissioned, the reference of the other commissioned cases
+#: (`reference_case`): their ratios then measure the disturbance, not the commissioning's
+#: own small errors, which nominal+commission's ratio to nominal shows.
+COMMISSIONED = ("nominal", "part_pose", "payload", "ft_bias", "joint_friction")
+COMMISSIONED_NOMINAL = "nominal+commission"
 for _name in COMMISSIONED:
     _what, _fields = CASES[_name]
     CASES[f"{_name}+commission"] = (
@@ -151,9 +155,19 @@ def parse_cases(text: str | None) -> list[str]:
     for name in names:
         if name not in CASES:
             raise AfpInputError(f"--cases: {name!r} is not a case; use {', '.join(CASES)}")
+    if any(n.endswith("+commission") for n in names) and COMMISSIONED_NOMINAL not in names:
+        names.insert(0, COMMISSIONED_NOMINAL)  # the commissioned cases' ratios need it
     if "nominal" not in names:
         names.insert(0, "nominal")  # the ratios need it
     return list(dict.fromkeys(names))
+
+
+def reference_case(case: str, cases) -> str:
+    """The case a case's ratios are taken to: nominal+commission for another commissioned
+    case when the study runs it, else nominal (nominal+commission's own is nominal)."""
+    if case.endswith("+commission") and case != COMMISSIONED_NOMINAL and COMMISSIONED_NOMINAL in cases:
+        return COMMISSIONED_NOMINAL
+    return "nominal"
 
 
 def make_points(scenario, test, controllers, cases, sets=(), duration=None, cell="ideal"):
@@ -185,15 +199,15 @@ def _number(value) -> float:
 
 def table_rows(points, summaries) -> list[dict]:
     """One row per point: case, controller, run, error, the metrics and their ratios to
-    the controller's nominal run."""
-    nominal = {
-        p.values["controller"]: summaries[p.run_id] for p in points if p.values["case"] == "nominal"
-    }
+    the same controller's run of the case's reference (`reference_case`, in `ratio_to`)."""
+    by = {(p.values["case"], p.values["controller"]): summaries[p.run_id] for p in points}
+    cases = {p.values["case"] for p in points}
     rows = []
     for p in points:
         s = summaries[p.run_id]
         row = {**p.values, "run": p.run_id, "error": s.get("error", "")}
-        ref = nominal.get(p.values["controller"], {})
+        row["ratio_to"] = reference_case(p.values["case"], cases)
+        ref = by.get((row["ratio_to"], p.values["controller"]), {})
         for key, _, _, _, has_ratio in METRICS:
             row[key] = s.get(key, "")
             if has_ratio:
@@ -231,8 +245,9 @@ def _fmt(value, scale=1.0) -> str:
 
 
 def bar_lines(rows: list[dict]) -> list[str]:
-    """The bar of PID+NN per case: path and force RMSE ≤ 1.5× nominal, no contact loss, no
-    divergence. One line per case, 'holds' or what breaks it."""
+    """The bar of PID+NN per case: path and force RMSE ≤ 1.5× its reference run (nominal,
+    or nominal+commission for a commissioned case), no contact loss, no divergence. One
+    line per case, 'holds' or what breaks it."""
     lines = []
     for row in rows:
         if row["controller"] != BAR_CONTROLLER or row["case"] == "nominal":
@@ -246,7 +261,7 @@ def bar_lines(rows: list[dict]) -> list[str]:
             if not math.isfinite(r):
                 broken.append(f"{name} RMSE not measured (no contact phase here or nominally)")
             elif r > BAR_RATIO:
-                broken.append(f"{name} RMSE {_fmt(r)}× nominal")
+                broken.append(f"{name} RMSE {_fmt(r)}× {row.get('ratio_to', 'nominal')}")
         if _number(row.get("contact_losses")) > 0:
             broken.append(f"{int(_number(row['contact_losses']))} contact losses")
         if row.get("nn_diverged") is True:
@@ -259,7 +274,7 @@ def bar_lines(rows: list[dict]) -> list[str]:
 
 def write_markdown(rows: list[dict], path: Path, header: str) -> None:
     cols = " | ".join(
-        f"{name} ({unit})" + (" (× nominal)" if ratio else "") if unit else name
+        f"{name} ({unit})" + (" (× reference)" if ratio else "") if unit else name
         for _, name, _, unit, ratio in METRICS
     )
     lines = [header, "", f"| case | controller | {cols} |", "|---" * (2 + len(METRICS)) + "|"]
@@ -278,8 +293,9 @@ def write_markdown(rows: list[dict], path: Path, header: str) -> None:
     if bars:
         lines += [
             "",
-            f"Bar ({BAR_CONTROLLER}): path and contact-force RMSE ≤ {BAR_RATIO}× its nominal "
-            "run, no contact loss, no divergence:",
+            f"Bar ({BAR_CONTROLLER}): path and contact-force RMSE ≤ {BAR_RATIO}× its reference "
+            f"run (nominal; {COMMISSIONED_NOMINAL} for the other commissioned cases), no "
+            "contact loss, no divergence:",
             "",
             *bars,
         ]
@@ -289,8 +305,9 @@ def write_markdown(rows: list[dict], path: Path, header: str) -> None:
 
 
 def write_figure(rows: list[dict], path: Path, title: str) -> None:
-    """Ratio to nominal of path and contact-force RMSE per case, controllers side by side
-    (log scale; the 1.5× bar dashed)."""
+    """Ratio to its reference (nominal; nominal+commission for a commissioned case) of
+    path and contact-force RMSE per case, controllers side by side (log scale; the 1.5×
+    bar dashed)."""
 
     matplotlib.use("Agg")
 
@@ -315,7 +332,7 @@ def write_figure(rows: list[dict], path: Path, title: str) -> None:
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhline(BAR_RATIO, color="k", lw=0.8, ls="--")
         ax.set_yscale("log")
-        ax.set_ylabel(f"{label}\n× nominal")
+        ax.set_ylabel(f"{label}\n× reference")
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(ncol=len(controllers), fontsize=8, loc="upper left")
     axes[0].set_title(title)
@@ -368,7 +385,7 @@ def robustness(
     header = (
         f"# Robustness study: {label}\n\n{len(points)} runs ({length}; {ran} run now, "
         f"{wall / 60:.1f} min wall). Each value, in brackets its ratio to the same "
-        "controller's nominal run."
+        f"controller's nominal run ({COMMISSIONED_NOMINAL}'s for another commissioned case)."
     )
     if sets:
         header += " Overrides of every run: " + ", ".join(f"`{s}`" for s in sets) + "."

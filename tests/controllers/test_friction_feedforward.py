@@ -15,11 +15,11 @@ def test_torque_is_the_identified_model_at_the_desired_speed():
     ff = FrictionFeedforward([2.0, 1.0], [3.0, 1.0], [10.0, 5.0], [0.05, 0.1], 0.02)
     context = ff.CreateDefaultContext()
     v = np.array([0.2, -0.01])
-    ff.GetInputPort("v_d").FixValue(context, v)
+    ff.GetInputPort("v").FixValue(context, v)
     out = ff.GetOutputPort("tau_ff").Eval(context)
     level = np.array([2.0, 1.0]) + np.array([1.0, 0.0]) * np.exp(-((v / [0.05, 0.1]) ** 2))
     np.testing.assert_allclose(out, [10.0, 5.0] * v + level * np.tanh(v / 0.02), rtol=1e-12)
-    ff.GetInputPort("v_d").FixValue(context, np.zeros(2))
+    ff.GetInputPort("v").FixValue(context, np.zeros(2))
     np.testing.assert_array_equal(ff.GetOutputPort("tau_ff").Eval(context), np.zeros(2))
     # odd in v: it opposes friction both ways
     np.testing.assert_allclose(ff.torque(-v), -ff.torque(v), rtol=1e-12)
@@ -184,7 +184,7 @@ def _track_sine(friction: bool, feedforward: bool) -> float:
     total = builder.AddSystem(Adder(2, 1))
     builder.Connect(pid.GetOutputPort("tau_pid"), total.get_input_port(0))
     ff = builder.AddSystem(FrictionFeedforward(coulomb, static, [0.0], v_s, 0.02))
-    builder.Connect(sine.get_output_port(1), ff.GetInputPort("v_d"))
+    builder.Connect(sine.get_output_port(1), ff.GetInputPort("v"))
     if feedforward:
         builder.Connect(ff.GetOutputPort("tau_ff"), total.get_input_port(1))
     else:

@@ -79,8 +79,12 @@ TARGETS: dict[str, tuple[str, ...]] = {
     ),
     "afp_drake/sim/sanity.py": ("tests/sim/test_sanity.py",),
     "afp_drake/planning/reference.py": ("tests/planning/test_reference.py",),
-    "afp_drake/paths/toolpaths.py": ("tests/paths/test_toolpaths.py",),
+    "afp_drake/paths/toolpaths.py": (
+        "tests/paths/test_toolpaths.py",
+        "tests/paths/test_toolpaths_report.py",
+    ),
     "afp_drake/paths/blade.py": ("tests/paths/test_blade.py",),
+    "afp_drake/paths/course_quality.py": ("tests/paths/test_course_quality.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
         "tests/sim/test_metrics_two_courses.py",

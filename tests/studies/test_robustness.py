@@ -3,6 +3,7 @@ each, the roller in contact from 0.2 s), and its inputs and tables."""
 
 import csv
 import math
+from types import SimpleNamespace
 
 import pytest
 
@@ -120,5 +121,39 @@ def test_bar_lines_name_what_breaks():
 
 def test_parse_cases_keeps_the_nominal_run():
     assert rb.parse_cases("tow_tension") == ["nominal", "tow_tension"]
+    assert rb.parse_cases("payload+commission") == [
+        "nominal",
+        "nominal+commission",
+        "payload+commission",
+    ]
     with pytest.raises(AfpInputError):
         rb.parse_controllers("")
+
+
+def test_commissioned_cases_are_compared_with_the_commissioned_nominal():
+    """A commissioned case's ratios are to nominal+commission's run when the study has it
+    (the disturbance, not commissioning's own errors), nominal+commission's to nominal's,
+    and every other case's to nominal's."""
+    force = {"nominal": 0.2, "nominal+commission": 0.25, "payload+commission": 0.3, "ft_bias": 0.4}
+    points = [
+        SimpleNamespace(values={"case": c, "controller": "pid-nn"}, run_id=f"r{k}")
+        for k, c in enumerate(force)
+    ]
+    summaries = {p.run_id: {"force_rmse_pct": force[p.values["case"]]} for p in points}
+    rows = {r["case"]: r for r in rb.table_rows(points, summaries)}
+    expected = {
+        "nominal": ("nominal", 1.0),
+        "nominal+commission": ("nominal", 1.25),
+        "payload+commission": ("nominal+commission", 1.2),
+        "ft_bias": ("nominal", 2.0),
+    }
+    for case, (ref, ratio) in expected.items():
+        assert rows[case]["ratio_to"] == ref
+        assert rows[case]["force_rmse_pct_ratio"] == pytest.approx(ratio)
+    # without nominal+commission in the study, nominal is the reference
+    rows = rb.table_rows([points[0], points[2]], summaries)
+    assert rows[1]["ratio_to"] == "nominal"
+    assert rows[1]["force_rmse_pct_ratio"] == pytest.approx(1.5)
+    rows[1]["rmse_xyz_m_ratio"] = 1.0
+    rows[1]["force_rmse_pct_ratio"] = 1.6
+    assert rb.bar_lines(rows) == ["- payload+commission: **breaks**: force RMSE 1.6× nominal"]
