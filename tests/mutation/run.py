@@ -85,6 +85,8 @@ TARGETS: dict[str, tuple[str, ...]] = {
     ),
     "afp_drake/paths/blade.py": ("tests/paths/test_blade.py",),
     "afp_drake/paths/course_quality.py": ("tests/paths/test_course_quality.py",),
+    "afp_drake/paths/slicing.py": ("tests/paths/test_slicing.py",),
+    "afp_drake/paths/course_fit.py": ("tests/paths/test_course_fit.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
         "tests/sim/test_metrics_two_courses.py",
