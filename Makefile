@@ -50,7 +50,7 @@ notebook: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/afp-drake reproduce --out results/reproduce --jobs 2
 
-# The robustness study (docs/results.md "Robustness"): 15 cases x 4 controllers, 10 s each, on Dask (~10 min).
+# The robustness study (docs/results.md "Robustness"): 16 cases x 4 controllers, 10 s each, on Dask (~15 min).
 robustness: $(STAMP)
 	$(BIN)/afp-drake robustness --scenario II --test 3 \
 		--controllers pid,pid-tuned,pid-nn,pid-nn-lyapunov --out results/robustness --workers 2

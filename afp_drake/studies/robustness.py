@@ -105,8 +105,8 @@ for _name in COMMISSIONED:
     )
 
 #: Simulated seconds of each run of the standard study: the approach, the landing (the
-#: course from 3.7 s) and the course's first 6.3 s, 24 % of Test 3's 29 s pass; the 60 runs
-#: fit in 10 min with 2 workers on this 2-core machine (docs/results.md). `--duration 0`
+#: course from 3.7 s) and the course's first 6.3 s, 24 % of Test 3's 29 s pass; the 64 runs
+#: fit in about 15 min with 2 workers on this 2-core machine (docs/results.md). `--duration 0`
 #: runs whole passes.
 STUDY_DURATION_S = 10.0
 #: The controllers of the study by default.
@@ -165,7 +165,8 @@ def parse_cases(text: str | None) -> list[str]:
 def reference_case(case: str, cases) -> str:
     """The case a case's ratios are taken to: nominal+commission for another commissioned
     case when the study runs it, else nominal (nominal+commission's own is nominal)."""
-    if case.endswith("+commission") and case != COMMISSIONED_NOMINAL and COMMISSIONED_NOMINAL in cases:
+    commissioned = case.endswith("+commission") and case != COMMISSIONED_NOMINAL
+    if commissioned and COMMISSIONED_NOMINAL in cases:
         return COMMISSIONED_NOMINAL
     return "nominal"
 

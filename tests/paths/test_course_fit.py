@@ -250,3 +250,84 @@ def test_distance_to_the_polyline_near_tiny_segments():
         np.array([[0.0, 0.002, 0]]), np.array([0.0]), np.array([0.0, 0.0, 0.01]), points
     )
     assert d[0] == pytest.approx(0.002, abs=1e-15)
+
+
+def test_curve_quality_of_a_spline_not_in_arc_length():
+    # the helix parametrised by its angle t (speed √(a² + b²), not 1): the curvature and
+    # the geodesic curvature do not depend on the parametrisation
+    from scipy.interpolate import CubicSpline
+
+    a, b = 0.1, 0.05
+    t = np.linspace(0.0, np.pi, 200)
+    spline = CubicSpline(t, np.c_[a * np.cos(t), a * np.sin(t), b * t], axis=0)
+    radial = np.c_[np.cos(t), np.sin(t), np.zeros_like(t)]
+    dense, kappa, kg = cf.curve_quality(spline, t, t, radial)
+    assert kappa == pytest.approx(a / (a * a + b * b), rel=1e-3)  # 0.02 % at the ends
+    assert kg == pytest.approx(0.0, abs=1e-3)
+    assert len(dense) == (len(t) - 1) * cf.DENSE_PER_INTERVAL + 1
+    _, _, kg = cf.curve_quality(spline, t, t, np.tile(Z, (len(t), 1)))
+    assert kg == pytest.approx(a / (a * a + b * b) * a / np.hypot(a, b), rel=1e-3)
+
+
+def test_the_point_count_follows_the_whole_metric():
+    # 0.3005 m in 300 input steps: 60.1 steps of 5 mm, so 62 points (the metric without
+    # its last input step, 59.9, would give 61)
+    p, n = straight(0.3005, 301)
+    fit = cf.fit_polyline(p, n, **FIT)
+    assert len(fit.positions) == 62
+    assert np.diff(fit.positions[:, 0]).max() <= 0.005
+
+
+def test_a_course_shorter_than_a_step_has_its_two_ends():
+    p, n = binary_line(8 * 3)  # 2.9 mm: 4 knots, one step
+    fit = cf.fit_polyline(p, n, **{**FIT, "knot_spacing": LEAST, "max_knot_spacing": LEAST})
+    assert len(fit.positions) == 2
+    assert_allclose(fit.positions, p[[0, -1]], atol=1e-15)
+
+
+def test_the_end_replaces_the_only_knot_after_the_start():
+    p, n = binary_line(32 + 4)  # the end 0.49 mm past the first knot after the start
+    assert list(cf.thin_nodes(p, n, LEAST, MOST, np.radians(3.0))) == [0, 36]
+    p, n = binary_line(32 + 8)  # exactly LEAST past it: kept, the end added
+    assert list(cf.thin_nodes(p, n, LEAST, MOST, np.radians(3.0))) == [0, 32, 40]
+
+
+def test_subdivide_blends_from_each_segments_own_ends():
+    p = np.array([[0.1, 0, 0], [0.11, 0, 0], [0.12, 0.01, 0]])
+    n = np.array([[0.0, 0, 1], [1.0, 0, 0], [0.0, 1, 0]])
+    sp, sn = cf.subdivide(p, n, 0.0075)  # 10 and 14.1 mm: two parts each
+    assert_allclose(sp, [[0.1, 0, 0], [0.105, 0, 0], [0.11, 0, 0], [0.115, 0.005, 0], p[2]])
+    s = np.sqrt(0.5)
+    assert_allclose(sn, [[0, 0, 1], [s, 0, s], [1, 0, 0], [s, s, 0], [0, 1, 0]], atol=1e-15)
+
+
+# A zigzag polyline (1 mm steps along x, 1 mm up and down in y): every segment its own
+# line, so a point on one segment is off every other.
+ZIGZAG = np.c_[np.arange(9) * 1e-3, (np.arange(9) % 2) * 1e-3, np.zeros(9)]
+U_ZIGZAG = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(ZIGZAG, axis=0), axis=1))]
+
+
+@pytest.mark.parametrize(
+    "segment, shift",
+    [(s, k) for s in (0, 3, 7) for k in (-2, -1, 0, 1, 2) if 0 <= s - k < len(ZIGZAG) - 1],
+)
+def test_distance_searches_two_segments_either_side(segment, shift):
+    # a point on `segment`, its parameter in the segment `shift` away: found (distance 0)
+    # within the ±2 segments searched, clipped at the polyline's ends
+    at = segment - shift
+    point = 0.5 * (ZIGZAG[segment] + ZIGZAG[segment + 1])
+    u = 0.5 * (U_ZIGZAG[at] + U_ZIGZAG[at + 1])
+    d = cf._distance_to_polyline(point[None], np.array([u]), U_ZIGZAG, ZIGZAG)
+    assert d[0] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_distance_beyond_the_window_is_not_searched():
+    # three segments away, or the parameter exactly at the start of the segment three
+    # away: the point's own segment is outside the window
+    point = 0.5 * (ZIGZAG[2] + ZIGZAG[3])
+    for u in (0.5 * (U_ZIGZAG[5] + U_ZIGZAG[6]), U_ZIGZAG[5]):
+        d = cf._distance_to_polyline(point[None], np.array([u]), U_ZIGZAG, ZIGZAG)
+        assert d[0] > 1e-4
+    # at the start of the segment two away it is found
+    d = cf._distance_to_polyline(point[None], np.array([U_ZIGZAG[4]]), U_ZIGZAG, ZIGZAG)
+    assert d[0] == pytest.approx(0.0, abs=1e-15)
