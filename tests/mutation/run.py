@@ -87,6 +87,9 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/paths/course_quality.py": ("tests/paths/test_course_quality.py",),
     "afp_drake/paths/slicing.py": ("tests/paths/test_slicing.py",),
     "afp_drake/paths/course_fit.py": ("tests/paths/test_course_fit.py",),
+    "afp_drake/paths/toolpath_io.py": ("tests/paths/test_toolpath_io.py",),
+    "afp_drake/paths/mesh_io.py": ("tests/paths/test_mesh_io.py",),
+    "afp_drake/paths/mesh_repair.py": ("tests/paths/test_mesh_repair.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
         "tests/sim/test_metrics_two_courses.py",

@@ -1,0 +1,280 @@
+"""Reading a user's mesh and writing Drake's: every refusal with its words, the binary STL
+reader and writer byte for byte, units, the report, decimation, the OBJ cache and the
+compliant layer's tetrahedra (their volume in closed form)."""
+
+import struct
+
+import numpy as np
+import pytest
+import trimesh
+from numpy.testing import assert_allclose
+
+from afp_drake.errors import AfpInputError
+from afp_drake.paths import mesh_io
+from afp_drake.paths.mesh_io import load_part_mesh, write_binary_stl
+
+# Two triangles sharing an edge: a 0.2 x 0.1 m rectangle in z = 0, normal +z.
+SQUARE_V = np.array([[0.0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0], [0.0, 0.1, 0]])
+SQUARE_F = np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def plate(n=10, size=0.2):
+    """A flat n x n grid plate in z = 0 (normal +z), size metres square."""
+    u = np.linspace(0.0, size, n + 1)
+    x, y = np.meshgrid(u, u, indexing="ij")
+    v = np.c_[x.ravel(), y.ravel(), np.zeros(x.size)]
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    a = (i * (n + 1) + j).ravel()
+    f = np.r_[np.c_[a, a + n + 1, a + n + 2], np.c_[a, a + n + 2, a + 1]]
+    return v, f
+
+
+def refusal(path, **kw) -> str:
+    with pytest.raises(AfpInputError) as e:
+        load_part_mesh(path, **kw)
+    return str(e.value)
+
+
+# --- the binary STL writer and reader ------------------------------------------------
+
+
+def test_binary_stl_bytes_exactly(tmp_path):
+    path = write_binary_stl(tmp_path / "sub" / "sq.stl", SQUARE_V, SQUARE_F, header="my part")
+    data = path.read_bytes()
+    assert data[:80] == b"my part".ljust(80, b" ")
+    assert struct.unpack("<I", data[80:84])[0] == 2
+    assert len(data) == 84 + 2 * 50
+    rec = np.frombuffer(data, dtype=mesh_io._STL_RECORD, offset=84)
+    assert_allclose(rec["normal"], [[0, 0, 1], [0, 0, 1]])
+    assert_allclose(rec["vertices"][1], SQUARE_V[[0, 2, 3]].astype(np.float32))
+    assert (rec["attribute"] == 0).all()
+    # equal input, equal bytes (no timestamp)
+    again = write_binary_stl(tmp_path / "again.stl", SQUARE_V, SQUARE_F, header="my part")
+    assert again.read_bytes() == data
+
+
+def test_a_header_starting_with_solid_is_marked_binary(tmp_path):
+    path = write_binary_stl(
+        tmp_path / "s.stl", SQUARE_V, SQUARE_F, header="Solid blade " + "x" * 80
+    )
+    head = path.read_bytes()[:80]
+    assert head.startswith(b"binary Solid blade ") and len(head) == 80
+
+
+def test_a_degenerate_facet_gets_a_zero_normal(tmp_path):
+    v = np.r_[SQUARE_V, [[0.1, 0.0, 0.0]]]
+    path = write_binary_stl(tmp_path / "d.stl", v, [[0, 1, 4]])  # three collinear corners
+    rec = np.frombuffer(path.read_bytes(), dtype=mesh_io._STL_RECORD, offset=84)
+    assert (rec["normal"] == 0).all()
+
+
+def test_the_reader_merges_bit_identical_corners(tmp_path):
+    path = write_binary_stl(tmp_path / "sq.stl", SQUARE_V, SQUARE_F)
+    mesh = mesh_io._parse_binary_stl(path.read_bytes())
+    assert len(mesh.vertices) == 4 and len(mesh.faces) == 2
+    assert_allclose(mesh.vertices[mesh.faces], SQUARE_V[SQUARE_F], atol=1e-8)
+    # corners that differ in one bit of one coordinate stay apart
+    v = SQUARE_V.copy()
+    tris = v[SQUARE_F].astype(np.float32)
+    tris[1, 0, 2] = np.nextafter(np.float32(0), np.float32(1))
+    path = write_binary_stl(tmp_path / "bit.stl", tris.reshape(-1, 3), np.arange(6).reshape(2, 3))
+    assert len(mesh_io._parse_binary_stl(path.read_bytes()).vertices) == 5
+
+
+# --- refusals ------------------------------------------------------------------------
+
+
+def test_refusals_of_files(tmp_path):
+    missing = tmp_path / "none.stl"
+    assert refusal(missing) == f"{missing}: file not found"
+    assert refusal(tmp_path) == f"{tmp_path}: is a directory, expected an STL file"
+    empty = tmp_path / "e.stl"
+    empty.write_bytes(b"")
+    assert refusal(empty) == f"{empty}: empty file, expected an STL mesh"
+    step = tmp_path / "p.step"
+    step.write_text("ISO-10303-21;")
+    assert refusal(step) == (
+        f"{step}: unsupported mesh format '.step'; give an STL (.stl), or .obj/.ply/.off"
+    )
+    short = tmp_path / "short.stl"
+    short.write_bytes(b"\x00" * 83)
+    assert refusal(short) == (
+        f"{short}: not an STL mesh (83 bytes: too short for a binary STL header and not ASCII STL)"
+    )
+    good = write_binary_stl(tmp_path / "g.stl", SQUARE_V, SQUARE_F).read_bytes()
+    cut = tmp_path / "cut.stl"
+    cut.write_bytes(good[:-25])
+    assert refusal(cut) == (
+        f"{cut}: corrupt or truncated binary STL: header declares 2 triangles (184 bytes) "
+        "but the file has 159 bytes (1.5 triangles)"
+    )
+    zero = tmp_path / "zero.stl"
+    zero.write_bytes(b" " * 80 + struct.pack("<I", 0))
+    assert refusal(zero) == f"{zero}: mesh has zero faces"
+
+
+def test_ascii_stl_is_read_and_a_broken_one_named(tmp_path):
+    text = "solid s\n facet normal 0 0 1\n  outer loop\n"
+    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 1, 2]])
+    text += "  endloop\n endfacet\nendsolid s\n"
+    ok = tmp_path / "a.stl"
+    ok.write_text(text)
+    assert len(load_part_mesh(ok).mesh.faces) == 1
+    broken = tmp_path / "b.stl"
+    broken.write_text(text.replace("   vertex 0.2 0.0 0.0\n", ""))
+    message = refusal(broken)
+    assert message.startswith(f"{broken}: not a readable STL mesh (")
+
+
+def test_other_formats_and_what_is_not_a_mesh(tmp_path):
+    obj = tmp_path / "sq.obj"
+    obj.write_text("v 0 0 0\nv 0.2 0 0\nv 0.2 0.1 0\nv 0 0.1 0\nf 1 2 3\nf 1 3 4\n")
+    part = load_part_mesh(obj)
+    assert len(part.mesh.faces) == 2 and part.report["faces_in_file"] == 2
+    points = tmp_path / "pts.obj"
+    points.write_text("v 0 0 0\nv 1 0 0\n")
+    assert refusal(points) == f"{points}: mesh has zero faces"
+
+
+def test_refusals_of_content(tmp_path):
+    v = SQUARE_V.copy()
+    v[2, 1] = np.nan
+    nan = write_binary_stl(tmp_path / "nan.stl", v, SQUARE_F)
+    message = refusal(nan)
+    assert message.startswith(f"{nan}: ")
+    assert "vertices have non-finite coordinates (NaN or Inf; first at vertex" in message
+    point = write_binary_stl(tmp_path / "pt.stl", np.zeros((3, 3)), [[0, 1, 2]])
+    assert refusal(point) == f"{point}: mesh is degenerate (all vertices coincide)"
+    sq = write_binary_stl(tmp_path / "sq.stl", SQUARE_V, SQUARE_F)
+    assert refusal(sq, units="inch") == "units='inch' is not valid; use one of auto, m, mm"
+    assert refusal(sq, units="mm") == (
+        f"{sq}: largest extent is 0.2 mm with units mm, which says metres (0.2 m); pass "
+        "units='m' (CLI: --units m) or units='auto'"
+    )
+    big = write_binary_stl(tmp_path / "big.stl", SQUARE_V * 1000, SQUARE_F)
+    assert refusal(big, units="m") == (
+        f"{big}: largest extent is 200 m, which says millimetres; pass units='mm' (CLI: "
+        "--units mm) or units='auto'"
+    )
+
+
+# --- units and the report ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "scale, units, used, extent",
+    [
+        (1.0, "auto", "m", 0.2),
+        (1000.0, "auto", "mm", 0.2),
+        (100.0, "auto", "m", 20.0),
+        (1000.0, "mm", "mm", 0.2),
+    ],
+)
+def test_units(tmp_path, scale, units, used, extent):
+    path = write_binary_stl(tmp_path / "p.stl", SQUARE_V * scale, SQUARE_F)
+    part = load_part_mesh(path, units=units)
+    assert part.units == used
+    assert float(np.max(part.mesh.extents)) == pytest.approx(extent, rel=1e-6)
+    if units == "auto":
+        assert part.report["units"] == (
+            f"{used} (auto: largest extent {float(np.max(SQUARE_V * scale)):g} in file units)"
+        )
+    else:
+        assert part.report["units"] == units
+
+
+def test_a_part_in_millimetres_between_1_and_20_is_read_as_asked(tmp_path):
+    path = write_binary_stl(tmp_path / "p.stl", SQUARE_V * 10, SQUARE_F)  # 2 "units"
+    assert load_part_mesh(path, units="mm").units == "mm"
+    assert load_part_mesh(path, units="m").units == "m"
+
+
+def test_report_of_a_clean_and_of_an_unrepaired_mesh(tmp_path):
+    path = write_binary_stl(tmp_path / "p.stl", SQUARE_V, SQUARE_F)
+    report = load_part_mesh(path).report
+    assert report["file"] == str(path)
+    assert report["faces_in_file"] == 2 and report["faces"] == 2
+    assert report["merged_vertices"] == 2  # 6 corners, 4 vertices
+    assert report["watertight"] is False
+    raw = load_part_mesh(path, repair=False)
+    assert set(raw.report) == {"file", "faces_in_file", "units", "faces", "watertight"}
+    box = trimesh.creation.box((0.1, 0.1, 0.1))
+    closed = write_binary_stl(tmp_path / "box.stl", box.vertices, box.faces)
+    assert load_part_mesh(closed, repair=False).report["watertight"] is True
+
+
+# --- decimation, OBJ, compliant layer ------------------------------------------------
+
+
+def test_decimation(tmp_path):
+    v, f = plate(20)  # 800 faces
+    part = load_part_mesh(write_binary_stl(tmp_path / "p.stl", v, f))
+    assert mesh_io.decimated(part, 0) is part
+    assert mesh_io.decimated(part, 800) is part
+    with pytest.raises(AfpInputError) as e:
+        mesh_io.decimated(part, 99)
+    assert str(e.value) == "collision_faces = 99 is too few (use 0 or ≥ 100)"
+    small = mesh_io.decimated(part, 100)
+    assert len(small.mesh.faces) <= 100
+    assert small.report["collision_faces"] == len(small.mesh.faces)
+    assert small.report["faces"] == 800 and small.path == part.path and small.units == "m"
+    assert_allclose(small.mesh.vertices[:, 2], 0.0, atol=1e-9)  # still the plate
+
+
+def test_obj_for_drake_is_cached_by_content(tmp_path):
+    part = load_part_mesh(write_binary_stl(tmp_path / "sq.stl", SQUARE_V, SQUARE_F))
+    out = mesh_io.obj_for_drake(part, tmp_path / "cache")
+    assert out.parent == tmp_path / "cache" and out.name.startswith("sq-")
+    assert len(out.stem) == len("sq-") + 16 and out.suffix == ".obj"
+    back = trimesh.load_mesh(out, process=False)
+    assert_allclose(np.sort(back.vertices, axis=0), np.sort(part.mesh.vertices, axis=0))
+    stamp = out.stat().st_mtime_ns
+    assert mesh_io.obj_for_drake(part, tmp_path / "cache") == out
+    assert out.stat().st_mtime_ns == stamp  # reused, not rewritten
+    moved = load_part_mesh(write_binary_stl(tmp_path / "sq.stl", SQUARE_V + 0.01, SQUARE_F))
+    assert mesh_io.obj_for_drake(moved, tmp_path / "cache") != out
+    assert not list((tmp_path / "cache").glob("*.tmp"))
+
+
+def test_the_compliant_layer_fills_the_thickness_under_the_upper_faces(tmp_path):
+    v, f = plate(4, 0.2)
+    part = load_part_mesh(write_binary_stl(tmp_path / "p.stl", v, f))
+    out = mesh_io.layer_vtk_for_drake(part, 0.01, cache_dir=tmp_path)
+    lines = out.read_text().splitlines()
+    assert lines[:4] == [
+        "# vtk DataFile Version 3.0",
+        "compliant layer",
+        "ASCII",
+        "DATASET UNSTRUCTURED_GRID",
+    ]
+    n_v, n_f = len(part.mesh.vertices), len(part.mesh.faces)
+    assert lines[4] == f"POINTS {3 * n_v} double"
+    points = np.array([[float(x) for x in s.split()] for s in lines[5 : 5 + 3 * n_v]])
+    cells_at = 5 + 3 * n_v
+    assert lines[cells_at] == f"CELLS {6 * n_f} {30 * n_f}"
+    tets = np.array(
+        [[int(x) for x in s.split()] for s in lines[cells_at + 1 : cells_at + 1 + 6 * n_f]]
+    )
+    assert (tets[:, 0] == 4).all()
+    assert lines[cells_at + 1 + 6 * n_f] == f"CELL_TYPES {6 * n_f}"
+    assert lines[cells_at + 2 + 6 * n_f :] == ["10"] * (6 * n_f)
+    p = points[tets[:, 1:]]
+    volume = (
+        np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6
+    )
+    assert (volume > 0).all()  # every tetrahedron positively oriented
+    # area × thickness (to the float32 corners of the STL and the file's 9 digits)
+    assert volume.sum() == pytest.approx(0.2 * 0.2 * 0.01, rel=1e-6)
+    assert_allclose(sorted(set(np.round(points[:, 2], 12))), [-0.01, -0.005, 0.0])
+    assert mesh_io.layer_vtk_for_drake(part, 0.01, cache_dir=tmp_path) == out
+    assert mesh_io.layer_vtk_for_drake(part, 0.02, cache_dir=tmp_path) != out
+
+
+def test_no_upper_face_no_layer(tmp_path):
+    v, f = plate(2)
+    part = load_part_mesh(write_binary_stl(tmp_path / "down.stl", v, f[:, ::-1]), repair=False)
+    with pytest.raises(AfpInputError) as e:
+        mesh_io.layer_vtk_for_drake(part, 0.01, cache_dir=tmp_path)
+    assert str(e.value) == "down.stl: no face looks up (+z); no layer to make compliant"
+    # faces looking down are taken with min_cos_z = -1 (every face)
+    assert mesh_io.layer_vtk_for_drake(part, 0.01, min_cos_z=-1.0, cache_dir=tmp_path).exists()
