@@ -90,6 +90,8 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/paths/toolpath_io.py": ("tests/paths/test_toolpath_io.py",),
     "afp_drake/paths/mesh_io.py": ("tests/paths/test_mesh_io.py",),
     "afp_drake/paths/mesh_repair.py": ("tests/paths/test_mesh_repair.py",),
+    "afp_drake/paths/shapes.py": ("tests/paths/test_shapes.py",),
+    "afp_drake/paths/vertex_rows.py": ("tests/paths/test_vertex_rows.py",),
     "afp_drake/sim/metrics.py": (
         "tests/sim/test_metrics.py",
         "tests/sim/test_metrics_two_courses.py",
