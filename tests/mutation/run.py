@@ -79,6 +79,8 @@ TARGETS: dict[str, tuple[str, ...]] = {
     ),
     "afp_drake/sim/sanity.py": ("tests/sim/test_sanity.py",),
     "afp_drake/planning/reference.py": ("tests/planning/test_reference.py",),
+    "afp_drake/planning/task_frame.py": ("tests/planning/test_task_frame.py",),
+    "afp_drake/planning/kinematics.py": ("tests/planning/test_task_frame.py",),
     "afp_drake/paths/toolpaths.py": (
         "tests/paths/test_toolpaths.py",
         "tests/paths/test_toolpaths_report.py",
