@@ -260,15 +260,12 @@ def plan_courses(
 def _in_feed_order(
     points: np.ndarray, normals: np.ndarray, closed: bool, feed: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Orients a cut to advance along `feed`; a loop is opened where it is furthest back."""
+    """Orients a cut to advance along `feed`; a loop is opened where it is furthest back
+    and runs round the way the cut does (from there both ways advance along feed)."""
     if closed:
         start = int(np.argmin(points @ feed))
         idx = np.r_[np.arange(start, len(points)), np.arange(start + 1)]
-        points, normals = points[idx], normals[idx]
-        # Of the two ways round, take the one whose first step advances along feed.
-        if (points[1] - points[0]) @ feed < 0.0:
-            points, normals = points[::-1], normals[::-1]
-        return points, normals
+        return points[idx], normals[idx]
     if (points[-1] - points[0]) @ feed < 0.0:
         return points[::-1], normals[::-1]
     return points, normals

@@ -167,7 +167,7 @@ def equivalent_kind(minus: str, plus: str) -> str | None:
 
 def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     """Mutates one module in a scratch copy; returns counts and survivor names."""
-    copy = workdir / Path(module).stem
+    copy = workdir / _short(module).replace("/", "_")  # cell/config and controllers/config
     shutil.copytree(
         ROOT,
         copy,
@@ -216,15 +216,25 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     }
 
 
+def _short(module: str) -> str:
+    """afp_drake/cell/config.py → cell/config."""
+    return module.removeprefix("afp_drake/").removesuffix(".py")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--modules", default="", help="comma-separated stems (default: all)")
+    parser.add_argument(
+        "--modules",
+        default="",
+        help="comma-separated stems, or stage/stem where a stem is in two stages "
+        "(e.g. cell/config); default: all",
+    )
     parser.add_argument("--keep", default="", help="keep the scratch copies in this folder")
     args = parser.parse_args()
     chosen = {
         m: t
         for m, t in TARGETS.items()
-        if not args.modules or Path(m).stem in args.modules.split(",")
+        if not args.modules or {Path(m).stem, _short(m)} & set(args.modules.split(","))
     }
     workdir = Path(args.keep or tempfile.mkdtemp(prefix="afp_mutate_"))
     workdir.mkdir(parents=True, exist_ok=True)

@@ -24,7 +24,7 @@ def box_stl(tmp_path_factory):
     return save(trimesh.creation.box(BOX), tmp_path_factory.mktemp("box") / "box.stl")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope: mutmut maps tests to code through the fixture calls
 def box_plan(box_stl):
     return plan_courses(box_stl)
 
@@ -154,6 +154,9 @@ def test_planes_report_when_no_plane_is_moved():
     assert (report["first_inset"], report["last_inset"]) == (False, False)
     report = tp._planes_report(np.array([1e-4, 0.015]), 0.0, 0.02, ToolpathParams(), 1e-4)
     assert (report["first_inset"], report["last_inset"]) == (True, False)
+    report = tp._planes_report(np.array([0.005, 0.01, 0.0199]), 0.0, 0.02, ToolpathParams(), 1e-4)
+    assert (report["first_inset"], report["last_inset"]) == (False, True)
+    assert report["count"] == 3
     report = tp._planes_report(np.array([0.0, 0.02]), 0.0, 0.02, ToolpathParams(), 0.0)
     assert (report["first_inset"], report["last_inset"], report["end_inset_m"]) == (
         False,
@@ -412,9 +415,133 @@ def test_a_closed_cut_opens_furthest_back_and_turns_forward():
     normals = points.copy()
     feed = np.array([1.0, 0.0, 0.0])
     for order in (slice(None), slice(None, None, -1)):
-        p, n = tp._in_feed_order(points[order], normals[order], True, feed)
+        given = points[order]
+        p, n = tp._in_feed_order(given, normals[order], True, feed)
         assert len(p) == 9  # closed: the start repeated at the end
         assert_allclose(p[0], [-1.0, 0.0, 0.0], atol=1e-12)  # furthest back
         assert_allclose(p[-1], p[0])
         assert (p[1] - p[0]) @ feed > 0  # the first step advances
+        k = int(np.argmin(given @ feed))  # and runs round the way the cut does
+        assert_allclose(p[1], given[(k + 1) % 8])
         assert_allclose(n, p)
+
+
+def test_an_open_cut_is_turned_by_its_ends_only():
+    feed = np.array([1.0, 0.0, 0.0])
+    # a hook: the end is ahead of the start, the points between are not
+    x = np.array([0.0, 0.1, 0.2, -0.05, 0.01])
+    points = np.c_[x, np.arange(5.0), np.zeros(5)]
+    p, _ = tp._in_feed_order(points, points, False, feed)
+    assert_allclose(p, points)
+    p, _ = tp._in_feed_order(points[::-1], points[::-1], False, feed)
+    assert_allclose(p, points)
+    # the end level with the start along the feed: kept as given
+    level = np.c_[[0.0, 0.1, 0.0], [0.0, 1.0, 2.0], [0.0, 0.0, 0.0]]
+    p, _ = tp._in_feed_order(level, level, False, feed)
+    assert_allclose(p, level)
+
+
+# --- which pieces are compared as neighbours ------------------------------------------
+
+
+def _line(y, x0=0.0, x1=0.3, n=61):
+    x = np.linspace(x0, x1, n)
+    return _Fit(np.c_[x, np.full(n, y), np.zeros(n)])
+
+
+def _entries(n):
+    return [{"name": f"T{k + 1:02d}"} for k in range(n)]
+
+
+def test_neighbours_only_on_neighbouring_planes_and_near_enough():
+    w = 0.25  # a tow width in binary, so that the boxes' edges compare exactly
+    # neighbouring planes 4.5 w apart: the boxes (grown by 2 w each) do not meet
+    assert tp._adjacent_pairs([(0, _line(0.0)), (1, _line(4.5 * w))], _entries(2), w) == []
+    # exactly 4 w apart: the grown boxes touch, and the pair is measured
+    [pair] = tp._adjacent_pairs([(0, _line(0.0)), (1, _line(4 * w))], _entries(2), w)
+    assert pair["min_distance_m"] == pytest.approx(4 * w)
+    # 1.2 w apart on the same plane (a split strip's pieces): not neighbours
+    assert tp._adjacent_pairs([(0, _line(0.0)), (0, _line(1.2 * w))], _entries(2), w) == []
+    # a piece two planes on is not either, whatever its distance
+    assert tp._adjacent_pairs([(0, _line(0.0)), (2, _line(1.0 * w))], _entries(2), w) == []
+    # three planes: each pair of neighbours, named in order
+    pieces = [(0, _line(0.0)), (1, _line(w)), (2, _line(2 * w))]
+    pairs = tp._adjacent_pairs(pieces, _entries(3), w)
+    assert [p["courses"] for p in pairs] == [["T01", "T02"], ["T02", "T03"]]
+    assert all(p["max_gap_m"] == pytest.approx(0.0) for p in pairs)
+
+
+# --- cuts fitted or dropped ----------------------------------------------------------
+
+
+def _cut(plane, length, n=None):
+    from afp_drake.paths.slicing import CutPolyline
+
+    n = n or max(2, int(length / 0.001) + 1)
+    x = np.linspace(0.0, length, n)
+    p = np.c_[x, np.zeros(n), np.zeros(n)]
+    return CutPolyline(plane, p, np.tile([0.0, 0.0, 1.0], (n, 1)), False)
+
+
+def test_cuts_too_short_or_unfittable_are_dropped_with_the_reason():
+    offsets = np.array([0.0, 0.01, 0.02])
+    params = ToolpathParams(min_length=0.02)
+    pieces, dropped = tp._fit_cuts([_cut(0, 0.0199), _cut(1, 0.02), _cut(2, 0.05)], offsets, params)
+    assert [k for k, _ in pieces] == [1, 2]  # exactly min_length is kept
+    assert dropped == [
+        {
+            "plane_index": 0,
+            "plane_offset_m": 0.0,
+            "length_m": pytest.approx(0.0199),
+            "reason": "shorter than min_length",
+        }
+    ]
+    # long enough, but too few knots for a cubic (2.5 mm: its two ends)
+    pieces, dropped = tp._fit_cuts([_cut(2, 0.0025)], offsets, ToolpathParams(min_length=0.001))
+    assert pieces == []
+    assert dropped == [
+        {
+            "plane_index": 2,
+            "plane_offset_m": 0.02,
+            "length_m": pytest.approx(0.0025),
+            "reason": "2 knots after thinning to 1 mm (need 4)",
+        }
+    ]
+
+
+def test_the_vertices_method_drops_nothing_and_a_report_without_pieces(box_stl):
+    from conftest import PLATE_X, PLATE_Y, plate, save
+
+    # a PartMesh whose report does not count its pieces is one piece
+    part = load_part_mesh(box_stl, facing=np.array([0.0, 0.0, 1.0]))
+    del part.report["pieces"]
+    assert len(plan_courses(part).courses) == 41
+    import tempfile
+
+    stl = save(plate(PLATE_X, PLATE_Y), tempfile.mkdtemp() + "/plate.stl")
+    plan = plan_courses(stl, ToolpathParams(method="vertices"))
+    assert plan.summary["dropped"] == [] and plan.summary["method"] == "vertices"
+    assert plan.summary["planes"]["end_inset_m"] == 0.0
+
+
+def test_the_crease_angle_reaches_the_normals(tmp_path):
+    stl = save(cylinder_patch(), tmp_path / "cyl.stl")
+    smooth = plan_courses(stl)
+    faceted = plan_courses(stl, ToolpathParams(crease_deg=0.1))
+    assert smooth.summary["parameters"]["crease_deg"] != 0.1
+    # faceted normals (every face its own) turn in steps at the facets' edges, and the
+    # resampling by normal turn places more points
+    a = sum(c.n_points for c in smooth.courses)
+    b = sum(c.n_points for c in faceted.courses)
+    assert b > a
+
+
+def test_approach_and_side_printed_to_three_decimals(box_stl):
+    with pytest.raises(AfpInputError) as e:
+        plan_courses(box_stl, ToolpathParams(approach=(0.61234, 0.0, -0.79063), max_tilt_deg=30.0))
+    assert "(approach [0.612, 0.0, -0.791])" in str(e.value)
+    lines = plan_lines(_plan((0.12345, 0.99235, 0.0), mesh={"pieces": 2}))
+    assert lines == [
+        "layup side: the skin facing [-0.123, -0.992, -0.0] of the part frame: 7 of 20 faces",
+        "the mesh is in 2 pieces",
+    ]
