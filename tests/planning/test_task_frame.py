@@ -173,15 +173,16 @@ def test_contact_kinematics_against_finite_differences(arm):
 
 
 def test_tool_orientation_convention():
-    n = np.array([0.0, 0.0, 2.0])  # not unit
-    t = np.array([1.0, 0.0, 0.3])  # not in the tangent plane
+    n = [0, 0, 2]  # not unit, integers
+    t = [2, 0, 1]  # not in the tangent plane, nor unit, integers
     R = kin.R_WC_from_normal_tangent(n, t).matrix()
     assert_allclose(R[:, 2], [0, 0, -1])  # into the part
     assert_allclose(R[:, 0], [1, 0, 0])  # the feed, made tangent
     assert_allclose(R[:, 1], np.cross(R[:, 2], R[:, 0]))
     assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
-    with pytest.raises(AfpInputError, match="feed direction is parallel to the surface normal"):
+    with pytest.raises(AfpInputError) as e:
         kin.R_WC_from_normal_tangent(n, np.array([0.0, 0.0, -5.0]))
+    assert str(e.value) == "feed direction is parallel to the surface normal"
 
 
 def test_joint_bounds_shrink_the_limits(arm):

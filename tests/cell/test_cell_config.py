@@ -96,6 +96,10 @@ def test_the_defaults_are_valid():
             "cell.part.hydroelastic_modulus = 9000.0 must be 0 (rigid) or in [1e4, 1e11] Pa",
         ),
         ({"part__hydroelastic_modulus": 2e11}, "cell.part.hydroelastic_modulus = 200000000000.0"),
+        (
+            {"part__hydroelastic_modulus": 1e11 + 0.5},
+            "cell.part.hydroelastic_modulus = 100000000000.5",
+        ),
         ({"part__hydroelastic_modulus": -1.0}, "cell.part.hydroelastic_modulus = -1.0"),
         (
             {"part__compliant_layer_thickness": 0.0009},
@@ -181,6 +185,8 @@ def test_the_identified_cell_checks():
                 f"within ±{top:g}"
             )
     IdentifiedCell(part_p_WP=[10.0, 0, 0], part_rpy_WP_deg=[360.0, 0, 0]).validate()
+    with pytest.raises(AfpInputError, match=r"part_p_WP = \[10.5, 0, 0\] must be empty or 3"):
+        IdentifiedCell(part_p_WP=[10.5, 0, 0], part_rpy_WP_deg=[0.0, 0, 0]).validate()
     with pytest.raises(AfpInputError, match=r"part_rpy_WP_deg = \[361.0, 0, 0\] must be"):
         IdentifiedCell(part_p_WP=[0.0, 0, 0], part_rpy_WP_deg=[361.0, 0, 0]).validate()
     with pytest.raises(AfpInputError, match=r"^x\.tool_mass"):
@@ -228,9 +234,9 @@ def test_the_planning_pose_is_the_registered_one_if_any():
 
 
 def test_where_a_part_file_is_looked_for(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # elsewhere than the project root
     bundled = PartConfig(stl="data/blade_section.stl")
     assert cc.part_stl_path(bundled) == PROJECT_ROOT / "data" / "blade_section.stl"
-    monkeypatch.chdir(tmp_path)
     mine = PartConfig(stl="mine.stl")
     assert cc.part_stl_path(mine) == tmp_path / "mine.stl"
     absolute = PartConfig(stl=str(tmp_path / "abs.stl"))

@@ -209,3 +209,36 @@ def test_the_nets_accept_what_they_document():
         AfpInputError, match=r"^controller\.nn_force\.output_gain = \[10\.0\] must be 6"
     ):
         c(selection_mode="joint", force_pi=ForcePiConfig(kp=[1.0] * 6, ki=[1.0] * 6)).validate()
+
+
+def test_the_blocks_are_checked_within_the_controller_with_their_names():
+    cases = [
+        (c(pid=PidConfig(kp=[-1.0] * 6)), "controller.pid.kp = [-1.0"),
+        (
+            c(force_pi=ForcePiConfig(kp=[1.0] * 6)),
+            "controller.force_pi.kp = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0] must be 1 values",
+        ),
+        (
+            c(nn_position=NnConfig(output_gain=[1.0] * 5)),
+            "controller.nn_position.output_gain = [1.0, 1.0, 1.0, 1.0, 1.0] must be 6 values",
+        ),
+        (
+            c(nn_position=NnConfig(learning_rate=[0.1] * 5)),
+            "controller.nn_position.learning_rate = [0.1, 0.1, 0.1, 0.1, 0.1] must be 6 values",
+        ),
+        (
+            c(nn_position=NnConfig(input_scale=[-1.0] * 9)),
+            "controller.nn_position.input_scale = [-1.0",
+        ),
+        (
+            c(nn_position=NnConfig(error_clip=[0.1] * 5)),
+            "controller.nn_position.error_clip = [0.1, 0.1, 0.1, 0.1, 0.1] must be 6 values",
+        ),
+    ]
+    for config, message in cases:
+        assert refused(config).startswith(message)
+
+
+def test_small_positive_values_are_accepted():
+    c(observer_bandwidth=0.5, f_d=0.5, unload_force=0.5).validate()
+    ForcePiConfig(integral_limit=0.5).validate()
