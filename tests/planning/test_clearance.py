@@ -148,3 +148,88 @@ def test_fast_ik_clearance_by_brute_force(cell):
     X_PW = RigidTransform([0.3, -0.2, 0.1])
     moved = ik.clearance(q, cKDTree(patch + [0.3, -0.2, 0.1]), X_PW)
     assert moved == pytest.approx(c, abs=1e-12)
+
+
+def _cells(points):
+    """The points' millimetre cells, deduplicated by rows (an independent dedupe)."""
+    return np.unique(np.round(points / 1e-3).astype(np.int64), axis=0)
+
+
+def test_part_points_of_a_square_are_its_lattice():
+    # a 10 mm square in two triangles: diagonals 14.1 mm, so 3 subdivisions at the default
+    # 5 mm: the 4 × 4 lattice of thirds
+    v = np.array([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.01, 0], [0.0, 0.01, 0]])
+    square = trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
+    pts = cl.part_points(PartMesh(mesh=square, path=None, units="m"))
+    third = 0.01 / 3
+    lattice = np.array([[i * third, j * third, 0.0] for i in range(4) for j in range(4)])
+    assert len(pts) == 16
+    assert cKDTree(lattice).query(pts)[0].max() < 1e-12
+
+
+def test_part_points_keep_one_point_per_millimetre_cell():
+    box = trimesh.creation.box((0.03, 0.02, 0.01))
+    box.apply_translation([0.2, -0.1, 0.05])  # away from the origin, all octants' signs
+    pts = cl.part_points(PartMesh(mesh=box, path=None, units="m"), spacing=0.002)
+    # as many points as distinct cells, found by a row-wise dedupe of all the candidates
+    assert len(pts) == len(_cells(pts))
+    tri = np.asarray(box.vertices)[np.asarray(box.faces)]
+    edge = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    candidates = [box.vertices]
+    for t, e in zip(tri, edge, strict=True):
+        n = int(max(1, np.ceil(e / 0.002)))
+        w = np.array(
+            [(i / n, j / n, 1 - (i + j) / n) for i in range(n + 1) for j in range(n + 1 - i)]
+        )
+        candidates.append(w @ t)
+    assert len(pts) == len(_cells(np.concatenate(candidates)))
+
+
+def test_every_geometry_of_a_body_gets_its_spheres(cell):
+    inspector = cell.scene_graph.model_inspector()
+    plant = cell.plant
+    for body, centres, radii, roller in cl.link_spheres(cell):
+        ids = plant.GetCollisionGeometriesForBody(body)
+        expected = sum(len(cl._cover(inspector.GetShape(g))[1]) for g in ids)
+        assert len(radii) == len(centres) == len(roller) == expected, body.name()
+        n_roller = sum(
+            len(cl._cover(inspector.GetShape(g))[1])
+            for g in ids
+            if "roller" in inspector.GetName(g)
+        )
+        assert int(roller.sum()) == n_roller
+
+
+def test_a_body_of_several_geometries_gets_the_spheres_of_each():
+    from types import SimpleNamespace
+
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+    from pydrake.multibody.tree import SpatialInertia
+
+    plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), 0.001)
+    arm = plant.AddModelInstance("arm")
+    body = plant.AddRigidBody("link", arm, SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+    friction = CoulombFriction(0.5, 0.5)
+    plant.RegisterCollisionGeometry(body, RigidTransform([0, 0, 0.0]), Sphere(0.02), "a", friction)
+    plant.RegisterCollisionGeometry(
+        body, RigidTransform([0.1, 0, 0]), Box(0.1, 0.1, 0.1), "b", friction
+    )
+    plant.RegisterCollisionGeometry(
+        body, RigidTransform([0, 0.2, 0]), Cylinder(0.05, 0.3), "roller", friction
+    )
+    plant.Finalize()
+    cell = SimpleNamespace(plant=plant, scene_graph=scene_graph, arm=arm, head=None)
+    [(got, centres, radii, roller)] = cl.link_spheres(cell)
+    assert got.name() == "link"
+    assert len(radii) == 1 + 1 + 7 and list(roller) == [False, False] + [True] * 7
+    assert_allclose(centres[:2], [[0, 0, 0], [0.1, 0, 0]])
+    assert_allclose(radii[:2], [0.02, np.sqrt(3) * 0.05])
+    assert_allclose(centres[2:, 1], 0.2)  # the cylinder's, placed by its pose
+    [(_, kept, kept_radii)] = cl._link_spheres(cell)
+    assert_allclose(kept, centres[:2])
+    assert_allclose(kept_radii, radii[:2])
+
+
+def test_fast_ik_keeps_its_joint_margin(cell):
+    assert cl.FastIk(cell).margin == cl.JOINT_LIMIT_MARGIN
+    assert cl.FastIk(cell, margin=0.1).margin == 0.1
