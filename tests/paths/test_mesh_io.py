@@ -278,3 +278,153 @@ def test_no_upper_face_no_layer(tmp_path):
     assert str(e.value) == "down.stl: no face looks up (+z); no layer to make compliant"
     # faces looking down are taken with min_cos_z = -1 (every face)
     assert mesh_io.layer_vtk_for_drake(part, 0.01, min_cos_z=-1.0, cache_dir=tmp_path).exists()
+
+
+# --- what the first tests left open (mutation testing) --------------------------------
+
+
+def test_writer_header_default_non_ascii_and_long(tmp_path):
+    data = write_binary_stl(tmp_path / "a" / "b" / "d.stl", SQUARE_V, SQUARE_F).read_bytes()
+    assert data[:80] == b" " * 80  # no header: spaces, and the folders made
+    data = write_binary_stl(tmp_path / "e.stl", SQUARE_V, SQUARE_F, header="pièce").read_bytes()
+    assert data[:80] == b"pi?ce".ljust(80, b" ")
+    for header in ("p" * 100, "solid " + "x" * 100):
+        data = write_binary_stl(tmp_path / "l.stl", SQUARE_V, SQUARE_F, header=header).read_bytes()
+        assert len(data) == 84 + 2 * 50  # the header cut to 80 bytes
+        assert len(mesh_io._parse_binary_stl(data).faces) == 2
+
+
+def test_writer_normals_of_a_square_away_from_the_origin(tmp_path):
+    v = SQUARE_V + [0.5, -0.3, 0.2]
+    rec = np.frombuffer(
+        write_binary_stl(tmp_path / "m.stl", v, SQUARE_F[:, ::-1]).read_bytes(),
+        dtype=mesh_io._STL_RECORD,
+        offset=84,
+    )
+    assert_allclose(rec["normal"], [[0, 0, -1], [0, 0, -1]], atol=1e-7)
+
+
+def test_reader_detection_at_its_edges(tmp_path):
+    # ASCII STL after leading blank lines
+    text = "\n  solid s\n facet normal 0 0 1\n  outer loop\n"
+    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 1, 2]])
+    text += "  endloop\n endfacet\nendsolid s\n"
+    lead = tmp_path / "lead.stl"
+    lead.write_text(text)
+    assert len(load_part_mesh(lead).mesh.faces) == 1
+    # a truncated binary STL whose header starts with "solid" is still a truncated binary
+    good = write_binary_stl(tmp_path / "g.stl", SQUARE_V, SQUARE_F, header="x").read_bytes()
+    cut = tmp_path / "cut.stl"
+    cut.write_bytes(b"solid name".ljust(80, b" ") + good[80:-25])
+    assert "corrupt or truncated binary STL" in refusal(cut)
+    # exactly a header and a count, declaring 5 triangles
+    short = tmp_path / "h.stl"
+    short.write_bytes(b" " * 80 + struct.pack("<I", 5))
+    assert refusal(short) == (
+        f"{short}: corrupt or truncated binary STL: header declares 5 triangles (334 bytes) "
+        "but the file has 84 bytes (0 triangles)"
+    )
+
+
+def test_a_facet_with_two_vertices_is_named(tmp_path):
+    text = "solid s\n facet normal 0 0 1\n  outer loop\n"
+    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 1, 2]])
+    text += "  endloop\n endfacet\n facet normal 0 0 1\n  outer loop\n"
+    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 2]])
+    text += "  endloop\n endfacet\nendsolid s\n"
+    bad = tmp_path / "two.stl"
+    bad.write_text(text)
+    message = refusal(bad)
+    assert message.startswith(f"{bad}: not a readable STL mesh (")
+    assert "a facet without exactly 3 vertices, or a truncated file: " in message
+
+
+def test_ply_and_off_files_and_a_point_cloud(tmp_path):
+    square = trimesh.Trimesh(SQUARE_V, SQUARE_F, process=False)
+    for suffix in (".ply", ".off"):
+        path = tmp_path / f"sq{suffix}"
+        square.export(path)
+        part = load_part_mesh(path)
+        assert len(part.mesh.faces) == 2
+        assert part.report["merged_vertices"] == 0  # indexed vertices: nothing repeated
+    cloud = tmp_path / "cloud.ply"
+    trimesh.PointCloud(SQUARE_V).export(cloud)
+    assert refusal(cloud) == f"{cloud}: mesh has zero faces"  # read as a mesh without faces
+
+
+def test_the_whole_non_finite_message_and_a_mesh_of_slivers(tmp_path):
+    v = SQUARE_V.copy()
+    v[2, 1] = np.nan  # a corner of both triangles
+    nan = write_binary_stl(tmp_path / "nan.stl", v, SQUARE_F)
+    raw = mesh_io._parse_binary_stl(nan.read_bytes()).vertices
+    bad = np.flatnonzero(~np.isfinite(raw).all(axis=1))
+    assert len(bad) >= 1
+    assert refusal(nan) == (
+        f"{nan}: {len(bad)} vertices have non-finite coordinates (NaN or Inf; first at "
+        f"vertex {bad[0]}: {raw[bad[0]].tolist()})"
+    )
+    line = write_binary_stl(tmp_path / "line.stl", [[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]])
+    assert refusal(line) == f"{line}: mesh has no non-degenerate faces after repair"
+
+
+def test_units_at_their_thresholds(tmp_path):
+    twenty = write_binary_stl(tmp_path / "t.stl", SQUARE_V * 100, SQUARE_F)  # 20 units
+    assert load_part_mesh(twenty, units="m").units == "m"
+    assert load_part_mesh(twenty).units == "m"  # auto: mm only above 20
+    for scale in (5.0, 7.5):  # 1 and 1.5 units read as mm
+        path = write_binary_stl(tmp_path / f"s{scale}.stl", SQUARE_V * scale, SQUARE_F)
+        assert load_part_mesh(path, units="mm").units == "mm"
+
+
+def test_the_facing_reaches_the_repair(tmp_path):
+    down = write_binary_stl(tmp_path / "down.stl", SQUARE_V, SQUARE_F[:, ::-1])
+    part = load_part_mesh(down, facing=np.array([0.0, 0.0, 1.0]))
+    assert part.report["open_pieces_turned_to_face_tool"] == 1
+    assert (part.mesh.face_normals[:, 2] > 0).all()
+
+
+def test_decimation_refuses_one_face(tmp_path):
+    v, f = plate(20)
+    part = load_part_mesh(write_binary_stl(tmp_path / "p.stl", v, f))
+    with pytest.raises(AfpInputError, match="collision_faces = 1 is too few"):
+        mesh_io.decimated(part, 1)
+
+
+def test_default_caches_and_the_obj_without_normals(tmp_path):
+    from afp_drake import PROJECT_ROOT
+
+    part = load_part_mesh(write_binary_stl(tmp_path / "cache_probe.stl", SQUARE_V, SQUARE_F))
+    out = mesh_io.obj_for_drake(part)
+    try:
+        assert out.parent == PROJECT_ROOT / "cache" / "meshes"
+        assert not any(line.startswith("vn") for line in out.read_text().splitlines())
+    finally:
+        out.unlink()
+    v, f = plate(2)
+    flat = load_part_mesh(write_binary_stl(tmp_path / "cache_probe_plate.stl", v, f))
+    vtk = mesh_io.layer_vtk_for_drake(flat, 0.01)
+    try:
+        assert vtk.parent == PROJECT_ROOT / "cache" / "meshes"
+        assert len(vtk.stem) == len("cache_probe_plate-layer-") + 16
+    finally:
+        vtk.unlink()
+
+
+def test_the_layer_orients_every_tetrahedron_and_uses_every_point(tmp_path):
+    v, f = plate(4, 0.2)
+    rng = np.random.default_rng(5)
+    perm = rng.permutation(len(v))  # vertex numbers shuffled: sorted faces turn both ways
+    inverse = np.argsort(perm)
+    part = load_part_mesh(write_binary_stl(tmp_path / "p.stl", v[perm], inverse[f]))
+    lines = mesh_io.layer_vtk_for_drake(part, 0.01, cache_dir=tmp_path).read_text().splitlines()
+    n_p = int(lines[4].split()[1])
+    points = np.array([[float(x) for x in s.split()] for s in lines[5 : 5 + n_p]])
+    n_t = int(lines[5 + n_p].split()[1])
+    tets = np.array([[int(x) for x in s.split()[1:]] for s in lines[6 + n_p : 6 + n_p + n_t]])
+    p = points[tets]
+    volume = np.einsum(
+        "ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]
+    )
+    assert (volume > 0).all()
+    assert volume.sum() / 6 == pytest.approx(0.2 * 0.2 * 0.01, rel=1e-6)
+    assert set(tets.ravel()) == set(range(n_p))  # all three layers of points in tetrahedra
