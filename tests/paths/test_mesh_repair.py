@@ -173,3 +173,11 @@ def test_a_mesh_of_degenerate_faces_only_is_refused():
     with pytest.raises(AfpInputError) as e:
         repair_mesh(mesh, None, 3)
     assert str(e.value) == "mesh has no non-degenerate faces after repair"
+
+
+def test_repair_passes_the_facing_on():
+    mesh = plate(flip=True)
+    report = repair_mesh(mesh, UP, n_corners=3 * len(mesh.faces))
+    assert report["open_pieces_turned_to_face_tool"] == 1 and (normal_z(mesh) > 0).all()
+    mesh = plate(flip=True)
+    assert repair_mesh(mesh, None, 3 * len(mesh.faces))["flipped_faces"] == 0
