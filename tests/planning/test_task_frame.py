@@ -180,6 +180,9 @@ def test_tool_orientation_convention():
     assert_allclose(R[:, 0], [1, 0, 0])  # the feed, made tangent
     assert_allclose(R[:, 1], np.cross(R[:, 2], R[:, 0]))
     assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
+    # a unit feed already in the tangent plane is kept as it is
+    R = kin.R_WC_from_normal_tangent(n, [0.0, 1.0, 0.0]).matrix()
+    assert_allclose(R[:, 0], [0, 1, 0], atol=1e-15)
     with pytest.raises(AfpInputError) as e:
         kin.R_WC_from_normal_tangent(n, np.array([0.0, 0.0, -5.0]))
     assert str(e.value) == "feed direction is parallel to the surface normal"
