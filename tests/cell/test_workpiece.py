@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+import trimesh
 from numpy.testing import assert_allclose
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.math import RollPitchYaw
 
 from afp_drake.cell.workpiece import (
     BLADE_STL,
@@ -12,10 +14,11 @@ from afp_drake.cell.workpiece import (
     course_in_world,
     scenario_courses,
 )
+from afp_drake.errors import AfpInputError
 from afp_drake.paths.toolpaths import plan_courses
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope: mutmut maps tests to code through the fixture calls
 def part_courses():
     return {c.name: c for c in plan_courses(BLADE_STL).courses}
 
@@ -69,3 +72,54 @@ def test_placement_is_yaml_configuration():
     loaded = yaml_load_typed(schema=PartPlacement, data=text)
     assert loaded.p_WP == [0.4, 0.0, 0.25]
     assert loaded.rpy_WP_deg == [0.0, 0.0, 90.0]  # the default
+
+
+def test_a_general_placement_in_closed_form(part_courses):
+    source = part_courses["T05"]
+    placement = PartPlacement(p_WP=[0.3, -0.1, 0.25], rpy_WP_deg=[10.0, -20.0, 30.0])
+    X = placement.X_WP()
+    R = RollPitchYaw(np.radians([10.0, -20.0, 30.0])).ToRotationMatrix().matrix()
+    assert_allclose(X.rotation().matrix(), R, atol=1e-15)
+    assert_allclose(X.translation(), [0.3, -0.1, 0.25])
+    dut = course_in_world(source, X)
+    assert dut.name == "T05"
+    assert_allclose(dut.positions, source.positions @ R.T + [0.3, -0.1, 0.25], atol=1e-15)
+    assert_allclose(dut.normals, source.normals @ R.T, atol=1e-15)
+    assert_allclose(dut.tangents, source.tangents @ R.T, atol=1e-15)
+    assert dut.arc_length is not source.arc_length  # a copy, not the plan's own array
+    assert PartPlacement().auto is False
+
+
+def test_scenario_courses_default_placement_and_a_part_without_them(tmp_path):
+    got = scenario_courses()
+    X = PartPlacement().X_WP()
+    plan = {c.name: c for c in plan_courses(BLADE_STL).courses}
+    assert list(got) == ["T1", "T2", "T3", "T4", "T5", "T6"]
+    for label, name in SCENARIO_COURSES.items():
+        assert got[label].name == name
+        assert_allclose(got[label].positions, course_in_world(plan[name], X).positions)
+    placed = scenario_courses(PartPlacement(p_WP=[0.4, 0.0, 0.2]))
+    assert_allclose(
+        placed["T1"].positions - got["T1"].positions,
+        [[0.05, 0.0, 0.02]] * len(got["T1"].positions),
+        atol=1e-12,
+    )
+    box = tmp_path / "box.stl"
+    trimesh.creation.box((0.3, 0.1, 0.05)).export(box)  # 11 courses only
+    with pytest.raises(AfpInputError) as e:
+        scenario_courses(stl=box)
+    assert str(e.value) == (
+        f"{box}: the scenarios' courses T1 (T36), T2 (T30), T3 (T24), T4 (T18), T5 (T12) are "
+        "not among the 11 tool paths of this part (T01–T11); the paper's scenarios are "
+        "defined on the bundled blade section"
+    )
+
+
+def test_scenario_courses_plan_with_the_parameters_given():
+    # 20 mm tows: 21 courses, and T24, T30, T36 are no longer among them
+    from afp_drake.paths.toolpaths import ToolpathParams
+
+    with pytest.raises(
+        AfpInputError, match=r"T1 \(T36\), T2 \(T30\), T3 \(T24\) are not among the 21"
+    ):
+        scenario_courses(params=ToolpathParams(spacing=0.02))
