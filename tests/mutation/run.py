@@ -85,6 +85,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/planning/task_frame.py": ("tests/planning/test_task_frame.py",),
     "afp_drake/planning/kinematics.py": ("tests/planning/test_task_frame.py",),
     "afp_drake/planning/clearance.py": ("tests/planning/test_clearance.py",),
+    "afp_drake/planning/ik.py": ("tests/planning/test_ik.py",),
     "afp_drake/paths/toolpaths.py": (
         "tests/paths/test_toolpaths.py",
         "tests/paths/test_toolpaths_report.py",
