@@ -71,6 +71,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/cell/config.py": ("tests/cell/test_cell_config.py",),
     "afp_drake/cell/workpiece.py": ("tests/cell/test_workpiece.py",),
     "afp_drake/controllers/config.py": ("tests/controllers/test_controller_config.py",),
+    "afp_drake/controllers/_common.py": ("tests/controllers/test_common.py",),
     "afp_drake/controllers/friction_feedforward.py": (
         "tests/controllers/test_friction_feedforward.py",
     ),
