@@ -85,6 +85,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/sim/presets.py": ("tests/sim/test_presets.py",),
     "afp_drake/sim/commission_config.py": ("tests/sim/test_commission_config.py",),
     "afp_drake/sim/config_io.py": ("tests/sim/test_config_io.py",),
+    "afp_drake/sim/graph.py": ("tests/sim/test_graph.py",),
     "afp_drake/planning/reference.py": ("tests/planning/test_reference.py",),
     "afp_drake/planning/task_frame.py": ("tests/planning/test_task_frame.py",),
     "afp_drake/planning/kinematics.py": ("tests/planning/test_task_frame.py",),
