@@ -29,6 +29,17 @@ def plate(n=10, size=0.2):
     return v, f
 
 
+def ascii_stl(*facets) -> str:
+    """ASCII STL text of the facets given by their corners (any number of them)."""
+    body = "".join(
+        " facet normal 0 0 1\n  outer loop\n"
+        + "".join(f"   vertex {x} {y} {z}\n" for x, y, z in corners)
+        + "  endloop\n endfacet\n"
+        for corners in facets
+    )
+    return f"solid s\n{body}endsolid s\n"
+
+
 def refusal(path, **kw) -> str:
     with pytest.raises(AfpInputError) as e:
         load_part_mesh(path, **kw)
@@ -114,9 +125,7 @@ def test_refusals_of_files(tmp_path):
 
 
 def test_ascii_stl_is_read_and_a_broken_one_named(tmp_path):
-    text = "solid s\n facet normal 0 0 1\n  outer loop\n"
-    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 1, 2]])
-    text += "  endloop\n endfacet\nendsolid s\n"
+    text = ascii_stl(SQUARE_V[[0, 1, 2]])
     ok = tmp_path / "a.stl"
     ok.write_text(text)
     assert len(load_part_mesh(ok).mesh.faces) == 1
@@ -306,9 +315,7 @@ def test_writer_normals_of_a_square_away_from_the_origin(tmp_path):
 
 def test_reader_detection_at_its_edges(tmp_path):
     # ASCII STL after leading blank lines
-    text = "\n  solid s\n facet normal 0 0 1\n  outer loop\n"
-    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 1, 2]])
-    text += "  endloop\n endfacet\nendsolid s\n"
+    text = "\n  " + ascii_stl(SQUARE_V[[0, 1, 2]])
     lead = tmp_path / "lead.stl"
     lead.write_text(text)
     assert len(load_part_mesh(lead).mesh.faces) == 1
@@ -327,11 +334,7 @@ def test_reader_detection_at_its_edges(tmp_path):
 
 
 def test_a_facet_with_two_vertices_is_named(tmp_path):
-    text = "solid s\n facet normal 0 0 1\n  outer loop\n"
-    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 1, 2]])
-    text += "  endloop\n endfacet\n facet normal 0 0 1\n  outer loop\n"
-    text += "".join(f"   vertex {x} {y} {z}\n" for x, y, z in SQUARE_V[[0, 2]])
-    text += "  endloop\n endfacet\nendsolid s\n"
+    text = ascii_stl(SQUARE_V[[0, 1, 2]], SQUARE_V[[0, 2]])
     bad = tmp_path / "two.stl"
     bad.write_text(text)
     message = refusal(bad)
