@@ -14,7 +14,13 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from afp_drake.cell.disturbances import JointFriction, TowTension
+from afp_drake.cell.disturbances import (
+    JointFriction,
+    JointFrictionConfig,
+    PayloadConfig,
+    TowTension,
+    TowTensionConfig,
+)
 from afp_drake.errors import AfpInputError
 from afp_drake.sim.config import validate_config
 from afp_drake.sim.diagram import build_afp_diagram
@@ -33,14 +39,19 @@ def short_config(controller="pid-nn", **changes):
     return with_values(preset("II", 3, controller), SHORT | changes)
 
 
-_RUNS = {}
+@pytest.fixture(scope="module")
+def short_run():
+    """One 1 s run per distinct setting, shared by the tests of this module (a fixture,
+    not a module-level cache: `make mutate` runs each mutant in a process forked from one
+    that has imported this module, and a cache there would hand it unmutated runs)."""
+    runs = {}
 
+    def run(key, controller="pid-nn", **changes):
+        if key not in runs:
+            runs[key] = AfpSimulation(short_config(controller, **changes)).run()
+        return runs[key]
 
-def short_run(key, controller="pid-nn", **changes):
-    """One 1 s run per distinct setting, shared by the tests of this module."""
-    if key not in _RUNS:
-        _RUNS[key] = AfpSimulation(short_config(controller, **changes)).run()
-    return _RUNS[key]
+    return run
 
 
 def settled_contact(log, after_s=0.6):
@@ -104,7 +115,7 @@ def test_new_systems_are_in_the_diagram_only_when_on():
 # --- F/T bias -------------------------------------------------------------------------
 
 
-def test_ft_bias_shifts_the_measured_force_and_not_the_contact_force():
+def test_ft_bias_shifts_the_measured_force_and_not_the_contact_force(short_run):
     b0, drift = 0.3, 0.2  # N along the sensor's z (the tool axis), N/s
     biased = short_run(
         "bias", **{"ft_sensor.bias_force": [0.0, 0.0, b0], "ft_sensor.bias_drift": [0, 0, drift]}
@@ -130,7 +141,7 @@ def test_ft_bias_shifts_the_measured_force_and_not_the_contact_force():
 # --- the part off its nominal pose ------------------------------------------------------
 
 
-def test_part_pose_error_moves_the_part_and_the_contact_but_not_the_plan():
+def test_part_pose_error_moves_the_part_and_the_contact_but_not_the_plan(short_run):
     dz = -0.0015  # the part 1.5 mm lower than planned
     moved = short_run("lower", **{"cell.part.pose_error.dp_W": [0.0, 0.0, dz]})
     nominal = short_run("nominal")
@@ -201,7 +212,92 @@ def test_tow_tension_system_pulls_against_the_feed():
     assert np.allclose(tow.GetOutputPort("f_tow_W").Eval(context), 0.0)
 
 
-def test_tow_tension_shows_in_the_ft_reading_beyond_the_contact_force():
+def _tow(tension=4.0, amplitude=1.0, frequency=0.5, R=None, enabled=1.0, scale=1.0, t=0.5):
+    tow = TowTension(tension, amplitude, frequency, body_index=3, p_BoBq_B=[0, 0.01, 0.1])
+    context = tow.CreateDefaultContext()
+    R = np.arange(1.0, 10.0) if R is None else R  # row-major: x axis (1, 4, 7)
+    tow.GetInputPort("R_WT").FixValue(context, np.asarray(R, dtype=float).ravel())
+    tow.GetInputPort("enabled").FixValue(context, [enabled])
+    tow.GetInputPort("scale").FixValue(context, [scale])
+    context.SetTime(t)
+    return tow, context
+
+
+def test_tow_tension_is_applied_to_the_body_at_the_nip():
+    tow, context = _tow()
+    (applied,) = tow.GetOutputPort("applied_spatial_force").Eval(context)
+    assert int(applied.body_index) == 3
+    np.testing.assert_array_equal(applied.p_BoBq_B, [0.0, 0.01, 0.1])
+    np.testing.assert_allclose(applied.F_Bq_W.translational(), -5.0 * np.array([1.0, 4.0, 7.0]))
+    np.testing.assert_array_equal(applied.F_Bq_W.rotational(), np.zeros(3))
+    f = tow.GetOutputPort("f_tow_W").Eval(context)
+    np.testing.assert_array_equal(applied.F_Bq_W.translational(), f)
+    tow, context = _tow(enabled=0.0)
+    (applied,) = tow.GetOutputPort("applied_spatial_force").Eval(context)
+    np.testing.assert_array_equal(applied.F_Bq_W.translational(), np.zeros(3))
+
+
+def test_tow_tension_in_time_enabled_and_scaled():
+    tow, _ = _tow(4.0, 1.0, 0.5)
+    assert tow.magnitude(0.0) == 4.0
+    assert tow.magnitude(0.5) == pytest.approx(5.0)  # sin(π/2)
+    assert tow.magnitude(1.5) == pytest.approx(3.0)  # sin(3π/2)
+    assert tow.magnitude(0.25) == pytest.approx(4.0 + math.sin(math.pi / 4))
+    ripple, _ = _tow(1.0, 3.0, 1.0)
+    assert ripple.magnitude(0.75) == 0.0  # 1 − 3 clipped: a tow cannot push
+    assert ripple.magnitude(0.25) == pytest.approx(4.0)
+    steady = TowTension(2.5, body_index=1, p_BoBq_B=[0, 0, 0])  # no ripple by default
+    assert [steady.magnitude(t) for t in (0.0, 0.3, 1.7)] == [2.5, 2.5, 2.5]
+    x = np.array([1.0, 4.0, 7.0])
+    for enabled, on in ((0.5, False), (0.51, True), (0.0, False)):
+        tow, context = _tow(enabled=enabled)
+        f = tow.GetOutputPort("f_tow_W").Eval(context)
+        np.testing.assert_allclose(f, -5.0 * x if on else np.zeros(3))
+    for scale, k in ((0.4, 0.4), (-1.0, 0.0), (3.0, 1.0), (0.0, 0.0), (1.0, 1.0)):
+        tow, context = _tow(scale=scale)
+        f = tow.GetOutputPort("f_tow_W").Eval(context)
+        np.testing.assert_allclose(f, -5.0 * k * x, atol=1e-15)
+
+
+def test_disturbance_configs_say_when_they_are_on():
+    assert not JointFrictionConfig().enabled()
+    assert not JointFrictionConfig(coulomb=[0.0] * 6).enabled()
+    assert JointFrictionConfig(coulomb=[0.0] * 5 + [0.5]).enabled()
+    assert JointFrictionConfig(coulomb=[0.0] * 5 + [1.0]).enabled()
+    assert not TowTensionConfig().enabled()
+    assert TowTensionConfig(tension=0.5).enabled()
+    assert TowTensionConfig(amplitude=0.5).enabled()
+    assert TowTensionConfig(tension=1.0, amplitude=0.0).enabled()
+
+
+def test_payload_limits_are_inclusive_and_name_the_field():
+    PayloadConfig(mass=5.0).validate()
+    PayloadConfig(mass=0.0).validate()
+    for bad in (5.01, -0.01, float("nan")):
+        with pytest.raises(AfpInputError, match=r"cell\.payload\.mass = .* must be in \[0, 5\] kg"):
+            PayloadConfig(mass=bad).validate()
+    with pytest.raises(AfpInputError, match=r"^x\.p_HPcm = \[0\.0, 0\.0\] must be 3 finite"):
+        PayloadConfig(p_HPcm=[0.0, 0.0]).validate("x")
+
+
+def test_joint_friction_static_defaults_to_coulomb_and_must_match_its_length():
+    coulomb = [2, 1]  # integers: the model's arrays are floats regardless
+    friction = JointFriction(coulomb, stribeck_velocity=0.05, smoothing_velocity=0.02)
+    v = np.array([0.01, -0.2])
+    level = np.array(coulomb, dtype=float)  # τ_s = τ_c: no Stribeck bump
+    np.testing.assert_allclose(friction.torque(v), -level * np.tanh(v / 0.02), rtol=1e-12)
+    default = JointFriction([2.0, 1.0])
+    np.testing.assert_allclose(default.torque(v), friction.torque(v), rtol=1e-15)
+    bumped = JointFriction([2, 1], [3, 1])
+    expected = -(level + np.array([1.0, 0.0]) * np.exp(-((v / 0.05) ** 2))) * np.tanh(v / 0.02)
+    np.testing.assert_allclose(bumped.torque([1, 0]), -level * np.tanh(np.array([50.0, 0.0])))
+    np.testing.assert_allclose(bumped.torque(v), expected, rtol=1e-12)
+    assert bumped.torque([0, 0]).dtype == float
+    with pytest.raises(AfpInputError, match=r"static needs 2 values, got \[1\.0, 2\.0, 3\.0\]"):
+        JointFriction([2.0, 1.0], [1.0, 2.0, 3.0])
+
+
+def test_tow_tension_shows_in_the_ft_reading_beyond_the_contact_force(short_run):
     """The tow pulls the head (beyond the sensor) back along the course: the F/T sensor
     reads contact + tow, the contact force (ContactResults) is what the part feels; the
     difference along the course is the tow's pull. The roller slides (Coulomb, μ 0.3),
@@ -304,7 +400,7 @@ def test_compliant_layer_mesh_is_valid_and_on_the_surface(tmp_path):
     assert np.allclose(np.unique(points[:, 2]), [0.015, 0.02, 0.025])  # surface, t/2, t
 
 
-def test_compliant_part_gives_under_the_roller():
+def test_compliant_part_gives_under_the_roller(short_run):
     """At the same force the roller sinks into a compliant part: the contact patch lies
     below the surface the rigid part has there."""
     soft = short_run("soft", **{"cell.part.hydroelastic_modulus": 1.0e6})

@@ -109,6 +109,19 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/sim/test_metrics_two_courses.py",
         "tests/sim/test_metrics_edges.py",
     ),
+    "afp_drake/cell/roller_fe.py": ("tests/cell/test_roller_fe.py",),
+    "afp_drake/cell/disturbances.py": ("tests/cell/test_disturbances.py",),
+    "afp_drake/cell/compaction.py": ("tests/cell/test_compaction.py",),
+    "afp_drake/cell/ft_kernel.py": ("tests/cell/test_ft_kernel.py",),
+    "afp_drake/controllers/kernels.py": (KERNELS,),
+    "afp_drake/planning/motion_check.py": ("tests/planning/test_motion_check.py",),
+    "afp_drake/planning/registration.py": ("tests/planning/test_registration.py",),
+    "afp_drake/sim/log_signals.py": ("tests/sim/test_log_signals.py",),
+    "afp_drake/sim/schema.py": ("tests/sim/test_schema.py",),
+    "afp_drake/sim/as_laid.py": ("tests/sim/test_as_laid.py",),
+    "afp_drake/cell/contact_patch.py": ("tests/cell/test_contact_patch.py",),
+    "afp_drake/sim/outputs.py": ("tests/sim/test_outputs.py",),
+    "afp_drake/sim/resolve.py": ("tests/sim/test_resolve_rules.py", "tests/sim/test_resolve.py"),
 }
 
 
@@ -243,6 +256,13 @@ def main() -> int:
         for m, t in TARGETS.items()
         if not args.modules or {Path(m).stem, _short(m)} & set(args.modules.split(","))
     }
+    asked = [m for m in args.modules.split(",") if m]
+    unknown = [m for m in asked if not any(m in (Path(t).stem, _short(t)) for t in TARGETS)]
+    if unknown:
+        parser.error(
+            f"--modules: {', '.join(unknown)} not among the targets; valid: "
+            + ", ".join(sorted(_short(t) for t in TARGETS))
+        )
     workdir = Path(args.keep or tempfile.mkdtemp(prefix="afp_mutate_"))
     workdir.mkdir(parents=True, exist_ok=True)
     rows, failed = [], False
