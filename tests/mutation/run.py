@@ -121,6 +121,9 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/sim/as_laid.py": ("tests/sim/test_as_laid.py",),
     "afp_drake/cell/contact_patch.py": ("tests/cell/test_contact_patch.py",),
     "afp_drake/sim/outputs.py": ("tests/sim/test_outputs.py",),
+    "afp_drake/cell/roller_model.py": ("tests/cell/test_roller_model.py",),
+    "afp_drake/cell/press_rig.py": ("tests/cell/test_press_rig.py",),
+    "afp_drake/sim/config.py": ("tests/sim/test_sim_config.py",),
     "afp_drake/sim/resolve.py": ("tests/sim/test_resolve_rules.py", "tests/sim/test_resolve.py"),
 }
 

@@ -5,6 +5,8 @@ progress bar and the run folder's files."""
 import io
 import json
 import math
+import re
+import threading
 from types import SimpleNamespace
 
 import numpy as np
@@ -195,7 +197,16 @@ def test_the_replay_page_opens_its_controls():
     assert bare.startswith("<p>x</p><script>") and bare.endswith("</script>\n")
 
 
-def test_the_progress_bar_counts_simulated_seconds_and_the_realtime_factor(monkeypatch):
+@pytest.fixture
+def no_monitor(monkeypatch):
+    """tqdm without its monitor thread and with a lock of this process only: `make mutate`
+    runs tests in forked processes, which would share tqdm's multiprocessing lock (one
+    killed while holding it hangs the next) and inherit a thread that may hold it."""
+    monkeypatch.setattr(out.tqdm, "monitor_interval", 0)
+    monkeypatch.setattr(out.tqdm, "_lock", threading.RLock(), raising=False)
+
+
+def test_the_progress_bar_counts_simulated_seconds_and_the_realtime_factor(monkeypatch, no_monitor):
     stream = io.StringIO()
     monkeypatch.setattr(out.sys, "stderr", stream)
     bar = out.Progress(10.0, enabled=True)
@@ -213,7 +224,9 @@ def test_the_progress_bar_counts_simulated_seconds_and_the_realtime_factor(monke
     quiet.close()
 
 
-def test_the_progress_bar_redraws_a_terminal_and_writes_a_log_file_sparsely(monkeypatch):
+def test_the_progress_bar_redraws_a_terminal_and_writes_a_log_file_sparsely(
+    monkeypatch, no_monitor
+):
     class Tty(io.StringIO):
         def isatty(self):
             return True
@@ -284,9 +297,107 @@ def test_meshcat_starts_quietly_and_says_its_url_once(capsys):
 
     drake = logging.getLogger("drake")
     before = drake.level
-    meshcat = out.start_meshcat(announce=True)
+    records = []
+
+    class Keep(logging.Handler):
+        def emit(self, record):
+            records.append(record)
+
+    keep = Keep()
+    drake.addHandler(keep)
+    try:
+        meshcat = out.start_meshcat(announce=True)
+    finally:
+        drake.removeHandler(keep)
+    assert [r.getMessage() for r in records if r.levelno < logging.WARNING] == []
     err = capsys.readouterr().err
     assert err.startswith(f"live view while it runs: {meshcat.web_url()} (the replay")
     assert drake.level == before
     out.start_meshcat(announce=False)
     assert capsys.readouterr().err == ""
+
+
+def test_a_summary_without_its_optional_fields():
+    text = out.format_summary({"scenario": "II", "test": 1, "courses": ["T1"]})
+    assert text.splitlines() == ["Scenario II test 1, None: 0 s simulated", "  courses planned: T1"]
+    assert out.format_summary({"preset": "p", "force_mean_n": float("nan")}).splitlines() == [
+        "p: 0 s simulated",
+        f"  {'mean contact force':28s} {'n/a':>10s}",  # no contact phase given: not "no contact"
+    ]
+
+
+def test_the_figures_are_scaled_to_their_units():
+    report = dict(REPORT)
+    report["part_registration"] = dict(REPORT["part_registration"], residual_rms_m=2.3499999e-6)
+    report["errors"] = dict(REPORT["errors"], tool_mass_kg=-0.001235, tool_com_m=0.0004565)
+    lines = out.commission_lines(report)
+    assert "error: mass -1.23 g, COM 0.456 mm," in lines[1]
+    assert "(fit RMS 2.3 µm)" in lines[2]
+    clear = [{"clearance_m": 0.00425, "body": "roller", "phase": "APPROACH", "course": "T1"}]
+    assert "clear of the part by ≥ 4.2 mm" in out.format_summary(_summary(motion_clearance=clear))
+
+
+def test_commissioning_lines_without_their_optional_fields():
+    assert out.commission_lines({}) == ["commissioning: ; 0.0 s simulated, 0 s wall"]
+    friction = {
+        "joint_friction": {},
+        "identified": {"friction_coulomb": [1.0], "friction_viscous": [0.5]},
+    }
+    (_, line) = out.commission_lines(friction)
+    assert line.endswith("worst error: Coulomb n/a, viscous n/a")
+    friction["errors"] = {"friction_viscous_rel": [0.25]}
+    assert out.commission_lines(friction)[1].endswith("Coulomb n/a, viscous 25 %")
+    assert out._worst_pct([1, 2]) == "2e+02 %"  # integers too
+
+
+def test_the_replay_controls_go_before_the_last_body_end():
+    page = out.replay_html(SimpleNamespace(StaticHtml=lambda: "<body>a</body><body>b</body>"))
+    assert page.startswith("<body>a</body><body>b<script>")
+
+
+def test_the_progress_bar_line_and_its_rounding(monkeypatch, no_monitor):
+    stream = io.StringIO()
+    monkeypatch.setattr(out.sys, "stderr", stream)
+    bar = out.Progress(10.00049, enabled=True)
+    assert bar.bar.total == 10.0
+    bar.update(0.1234567)
+    assert bar.bar.n == 0.123457
+    bar.update(2.3)
+    bar.update(4.6)
+    assert bar.bar.n == pytest.approx(4.6)
+    bar.bar.refresh()
+    line = stream.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert re.fullmatch(
+        r"\s*\d+%\|.*\| 4\.6/10\.0 s simulated \[00:0\d, realtime factor +[\d.]+\]", line
+    ), line
+    bar.close()
+
+
+def test_a_zero_wall_time_gives_no_rate(monkeypatch, no_monitor):
+    monkeypatch.setattr(out.sys, "stderr", io.StringIO())
+    monkeypatch.setattr(out.time, "perf_counter", lambda: 5.0)
+    bar = out.Progress(1.0, enabled=True)
+    bar.update(0.5)
+    assert bar.bar.postfix in ("", None)
+    bar.close()
+
+
+def test_the_run_folder_by_default_and_what_each_writer_gets(tmp_path, monkeypatch):
+    got = []
+    monkeypatch.setattr(
+        out, "run_figures", lambda log, handles, folder: got.append((log, handles)) or folder
+    )
+    monkeypatch.setattr(
+        out, "write_as_laid", lambda log, handles, folder: got.append((log, handles)) or None
+    )
+    two = {"t": np.array([0.0, 0.001]), "compaction": np.zeros((2, 3))}
+    r = _result(log=two, weights={"w": np.zeros(2)})
+    out.write_run_folder(r, tmp_path)
+    assert got == [(two, r.handles), (two, r.handles)]
+    assert r.files == {
+        "log": str(tmp_path / "log.npz"),
+        "weights": str(tmp_path / out.WEIGHTS),
+        "figures": str(tmp_path / "figures"),
+        "summary": str(tmp_path / "summary.json"),
+    }
+    assert (tmp_path / "summary.json").read_text() == '{\n  "force_mean_n": null,\n  "x": 2.0\n}\n'
