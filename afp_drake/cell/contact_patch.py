@@ -15,8 +15,6 @@ fast transient, separates the two.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
@@ -122,10 +120,10 @@ class ContactPatch(LeafSystem):
             self._calc_general(context, results, out, own_normal)
             return
         fx, fy, fz = (sign * v for v in info.F_Ac_W().translational().tolist())
-        f = math.sqrt(fx * fx + fy * fy + fz * fz)
-        a = surface.total_area()
-        out[0:3] = surface.centroid() if (f if f > 0 else a) > 0 else self._p_WC.Eval(context)
-        out[3] = a
+        # A contact surface has a positive area: its centroid is the patch (the general
+        # path's force weight, or area weight at zero force, of one surface).
+        out[0:3] = surface.centroid()
+        out[3] = surface.total_area()
         out[4:7] = (fx, fy, fz)
         nx, ny, nz = self._normal.Eval(context).tolist()
         out[7] = nx * fx + ny * fy + nz * fz

@@ -13,7 +13,7 @@ from pydrake.geometry import (
     ProximityProperties,
     Sphere,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ContactModel
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
@@ -44,7 +44,7 @@ def _cell(plates, roller_set="roller", part_set="plates", normal=(0.0, 0.0, 1.0)
     }
     ids["plates"] = []
     bodies = []
-    for i, (_, size) in enumerate(plates):
+    for i, (_, size, *_) in enumerate(plates):
         rigid = ProximityProperties()
         AddRigidHydroelasticProperties(properties=rigid)
         body = plant.AddRigidBody(f"plate{i}", SpatialInertia.SolidBoxWithMass(1.0, *size))
@@ -54,6 +54,7 @@ def _cell(plates, roller_set="roller", part_set="plates", normal=(0.0, 0.0, 1.0)
         bodies.append(body)
     plant.Finalize()
     ids["first"] = ids["plates"][:1]
+    ids["second"] = ids["plates"][1:2]
     ids[""] = []
     patch = builder.AddSystem(ContactPatch(plant, ids[roller_set], ids[part_set]))
     builder.Connect(plant.get_contact_results_output_port(), patch.GetInputPort("contact_results"))
@@ -70,8 +71,9 @@ def _cell(plates, roller_set="roller", part_set="plates", normal=(0.0, 0.0, 1.0)
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyContextFromRoot(context)
     plant.SetFreeBodyPose(pc, roller, RigidTransform())
-    for body, (centre, _) in zip(bodies, plates, strict=True):
-        plant.SetFreeBodyPose(pc, body, RigidTransform(centre))
+    for body, plate in zip(bodies, plates, strict=True):
+        yaw = plate[2] if len(plate) > 2 else 0.0
+        plant.SetFreeBodyPose(pc, body, RigidTransform(RollPitchYaw(0.0, 0.0, yaw), plate[0]))
     results = plant.get_contact_results_output_port().Eval(pc)
     pcx = patch.GetMyContextFromRoot(context)
 
@@ -207,3 +209,88 @@ def test_out_of_contact_the_patch_is_the_contact_frame(normal):
     assert results.num_hydroelastic_contacts() == 0
     np.testing.assert_array_equal(port("p_contact_W"), P_WC)
     np.testing.assert_array_equal(port("patch"), np.r_[P_WC, np.zeros(5)])
+
+
+def _side(angle, depth=DEPTH, name_size=(0.02, 0.1, 0.1)):
+    """A plate whose face touches the roller from the side, along (cos, sin, 0) of
+    `angle` outwards, `depth` into it."""
+    d = np.array([np.cos(angle), np.sin(angle), 0.0])
+    return (tuple((R - depth + 0.01) * d), name_size, angle)
+
+
+def test_a_plate_at_an_angle_gives_the_normal_force_along_the_normal_given():
+    plate = _side(np.radians(210.0))  # pushes the roller towards +x, +y
+    normal = np.array([-np.cos(np.radians(210.0)), -np.sin(np.radians(210.0)), 0.0])
+    port, results, ids = _cell([plate], normal=normal)
+    ((F, centroid, _),) = _on_roller(results, ids)
+    assert F[0] > 0.5 and F[1] > 0.2  # along x and y
+    assert port("contact_normal_force")[0] == pytest.approx(normal @ F, rel=1e-12)
+    assert port("contact_normal_force")[0] == pytest.approx(np.linalg.norm(F), rel=1e-6)
+    general, _, _ = _cell([plate], normal=None)
+    assert general("contact_normal_force")[0] == pytest.approx(np.linalg.norm(F), rel=1e-6)
+
+
+def test_two_faces_at_right_angles_give_the_area_weighted_normal():
+    plates = [BELOW, _side(np.pi, depth=2 * DEPTH)]  # under it and to its −x side
+    port, results, ids = _cell(plates, normal=None)
+    contacts = _on_roller(results, ids)
+    F = sum(c[0] for c in contacts)
+    n = sum(
+        c[2].area(k) * (-c[2].face_normal(k) if _roller_is_n(c[2], ids) else c[2].face_normal(k))
+        for c in contacts
+        for k in range(c[2].num_faces())
+    )
+    n /= np.linalg.norm(n)
+    assert abs(n[0]) > 0.3 and abs(n[2]) > 0.3  # both faces count
+    assert port("contact_normal_force")[0] == pytest.approx(n @ F, rel=1e-9)
+
+
+def _roller_is_n(surface, ids):
+    return int(surface.id_N().get_value()) in {int(g.get_value()) for g in ids["roller"]}
+
+
+@pytest.mark.parametrize("keep", ["first", "second"])
+def test_a_contact_left_out_does_not_end_the_sum(keep):
+    port, results, ids = _cell(SIDES, part_set=keep)
+    kept = {int(g.get_value()) for g in ids[keep]}
+    (F, centroid, surface) = next(
+        c
+        for c in _on_roller(results, ids)
+        if {int(c[2].id_M().get_value()), int(c[2].id_N().get_value())} & kept
+    )
+    np.testing.assert_allclose(port("contact_force_W"), F, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(port("p_contact_W"), centroid, rtol=1e-9, atol=1e-12)
+
+
+def test_with_the_roles_swapped_only_the_named_pairs_count():
+    """The plates named as the "roller" and the first as the "part": no pair is both."""
+    port, results, _ = _cell(SIDES, roller_set="plates", part_set="first")
+    assert results.num_hydroelastic_contacts() == 2
+    np.testing.assert_array_equal(port("p_contact_W"), P_WC)
+    assert port("contact_area")[0] == 0.0
+
+
+def test_without_sets_every_contact_counts_once_as_it_is():
+    port, results, ids = _cell(SIDES, roller_set="", part_set="")
+    F_M = sum(
+        np.asarray(results.hydroelastic_contact_info(i).F_Ac_W().translational())
+        for i in range(results.num_hydroelastic_contacts())
+    )
+    np.testing.assert_allclose(port("contact_force_W"), F_M, rtol=1e-9, atol=1e-12)
+
+
+def test_a_light_touch_is_weighted_by_its_force():
+    """Two touches under a newton each: the centroid is still force-weighted."""
+    light = [
+        ((-R + 1e-4 - 0.01, 0.0, 0.0), (0.02, 0.1, 0.1)),
+        ((R - 2e-4 + 0.01, 0.0, 0.0), (0.02, 0.1, 0.1)),
+    ]
+    port, results, ids = _cell(light, normal=(1.0, 0.0, 0.0))
+    contacts = _on_roller(results, ids)
+    w = [np.linalg.norm(c[0]) for c in contacts]
+    assert max(w) < 1.0 and min(w) > 0.0
+    centroid = (w[0] * contacts[0][1] + w[1] * contacts[1][1]) / sum(w)
+    np.testing.assert_allclose(port("p_contact_W"), centroid, rtol=1e-9, atol=1e-12)
+    one, results, ids = _cell(light[:1], normal=None)
+    ((F, c, _),) = _on_roller(results, ids)
+    np.testing.assert_allclose(one("p_contact_W"), c, rtol=1e-12)  # not p_WC

@@ -28,12 +28,17 @@ from pathlib import Path
 from afp_drake import PROJECT_ROOT
 
 ROOT = PROJECT_ROOT
-#: The blocks' plain-numpy references are what is mutated: mutmut skips decorated
-#: functions, so the compiled kernels are not mutated; they are held to the references by
-#: tests/controllers/test_kernels.py and tests/cell/test_ft_kernel.py (in `make test`).
+#: The blocks' plain-numpy references are what the blocks' tests run (the kernels are
+#: mutated on their own, COMPILED); tests/controllers/test_kernels.py and
+#: tests/cell/test_ft_kernel.py hold each kernel to its reference.
 MUTATION_ENV = {**os.environ, "AFP_DRAKE_KERNELS": "0"}
 LIST = ROOT / "docs" / "testing.md"
 BAR = 0.90
+
+#: Modules of compiled kernels (numba's @njit): mutmut leaves decorated functions alone,
+#: so their scratch copy has the decorator taken off and the functions are mutated and
+#: tested as plain Python (the tests compare them with the numpy references).
+COMPILED = ("afp_drake/controllers/kernels.py", "afp_drake/cell/ft_kernel.py")
 
 #: module → the test files that specify it.
 KERNELS = "tests/controllers/test_kernels.py"  # each compiled path against its reference
@@ -124,6 +129,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/sim/as_laid.py": ("tests/sim/test_as_laid.py",),
     "afp_drake/cell/contact_patch.py": ("tests/cell/test_contact_patch.py",),
     "afp_drake/sim/outputs.py": ("tests/sim/test_outputs.py",),
+    "afp_drake/sim/scenario.py": ("tests/sim/test_scenario.py",),
     "afp_drake/planning/placement.py": ("tests/planning/test_placement.py",),
     "afp_drake/cell/roller_model.py": ("tests/cell/test_roller_model.py",),
     "afp_drake/cell/press_rig.py": ("tests/cell/test_press_rig.py",),
@@ -202,6 +208,9 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
             ".git", ".venv", "results", "mutants", "__pycache__", "cache"
         ),
     )
+    if module in COMPILED:  # mutmut skips decorated functions: mutate them as Python
+        source = copy / module
+        source.write_text(re.sub(r"^@njit\(cache=True\)\n", "", source.read_text(), flags=re.M))
     config = copy / "pyproject.toml"
     config.write_text(
         config.read_text()
