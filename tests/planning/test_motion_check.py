@@ -20,7 +20,8 @@ from afp_drake.sim.presets import preset
 from afp_drake.sim.scenario import _probe_cell, part_courses, plan_scenario
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope: a module fixture maps `make mutate`'s mutants to
+# the first test that asks for it only
 def planned():
     config = preset("II", 3, "pid-nn")
     return config, plan_scenario(_probe_cell(config), config)

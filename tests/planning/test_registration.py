@@ -90,7 +90,8 @@ def _nominal_jacobian(model, probes):
     )
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope: a module fixture maps `make mutate`'s mutants to
+# the first test that asks for it only
 def dome_plan():
     part = _dome()
     courses = _courses(part)

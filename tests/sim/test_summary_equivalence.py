@@ -141,8 +141,14 @@ def _as_before(summary: dict) -> dict:
     return out
 
 
-def test_summary_is_unchanged(now_and_before):
-    now, before = now_and_before
+def test_summary_and_logged_signals_are_unchanged(now_and_before):
+    """One test for both (`make mutate` maps a mutant to the tests that run it, and a
+    module fixture runs in the first test that asks for it only)."""
+    _summary_is_unchanged(*now_and_before)
+    _logged_signals_are_unchanged(*now_and_before)
+
+
+def _summary_is_unchanged(now, before):
     now = {**now, "summary": _as_before(now["summary"])}
     assert now["summary"]["course_aliases"] == {"T36": "T1"}
     reference = before["summary"]
@@ -154,11 +160,10 @@ def test_summary_is_unchanged(now_and_before):
     assert not differ
 
 
-def test_logged_signals_are_unchanged(now_and_before):
+def _logged_signals_are_unchanged(now, before):
     """Every signal the log held before is still there, same shape, same values (a signal
     now reconstructed after the run, or logged at a slower diagnostics rate and held onto
     the 1 ms grid, is compared at the stored rows, every 250 ms)."""
-    now, before = now_and_before
     assert now["signals"].keys() >= before["signals"].keys()
     for name, ref in before["signals"].items():
         got = now["signals"][name]
