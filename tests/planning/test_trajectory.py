@@ -38,7 +38,8 @@ def cell():
     return add_afp_cell(DiagramBuilder(), CellConfig())
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # function scope: a module fixture maps `make mutate`'s mutants to the
+# first test that asks for it only
 def planned(cell):
     """Two courses with approach, transfer and retract."""
     X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
