@@ -5,6 +5,8 @@ the feed-forward sum; the nets' starting weights."""
 
 import numpy as np
 import pytest
+from diagram_edges import edges
+from diagram_edges import feeds as _feeds
 
 from afp_drake.controllers._common import joint_damping
 from afp_drake.controllers.selection_mixer import LWA4P_EFFORT_LIMITS
@@ -38,18 +40,7 @@ def _build(controller="pid-nn", values=None):
     if values:
         config = with_values(config, values, "test")
     diagram, handles = build_afp_diagram(config)
-    edges = {}
-    for (sink, i), (source, o) in diagram.connection_map().items():
-        edges[(sink.get_name(), sink.get_input_port(i).get_name())] = (
-            source.get_name(),
-            source.get_output_port(o).get_name(),
-        )
-    return diagram, handles, edges
-
-
-def _feeds(edges, system):
-    """input port → (system, output port) of everything feeding `system`."""
-    return {port: src for (sink, port), src in edges.items() if sink == system}
+    return diagram, handles, edges(diagram)
 
 
 STATE = {"q": ("state_split", "y0"), "v": ("state_split", "y1")}
