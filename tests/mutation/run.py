@@ -129,6 +129,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/sim/as_laid.py": ("tests/sim/test_as_laid.py",),
     "afp_drake/cell/contact_patch.py": ("tests/cell/test_contact_patch.py",),
     "afp_drake/sim/outputs.py": ("tests/sim/test_outputs.py",),
+    "afp_drake/sim/plots.py": ("tests/sim/test_plots.py",),
     "afp_drake/cell/plant.py": ("tests/cell/test_cell.py",),
     "afp_drake/sim/simulation.py": ("tests/sim/test_simulation_run.py",),
     "afp_drake/sim/diagram.py": ("tests/sim/test_diagram.py",),
