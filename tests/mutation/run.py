@@ -114,7 +114,6 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/sim/test_metrics_two_courses.py",
         "tests/sim/test_metrics_edges.py",
     ),
-    "afp_drake/cell/roller_fe.py": ("tests/cell/test_roller_fe.py",),
     "afp_drake/cell/disturbances.py": ("tests/cell/test_disturbances.py",),
     "afp_drake/cell/compaction.py": ("tests/cell/test_compaction.py",),
     "afp_drake/cell/ft_kernel.py": ("tests/cell/test_ft_kernel.py",),
