@@ -118,7 +118,10 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/cell/compaction.py": ("tests/cell/test_compaction.py",),
     "afp_drake/cell/ft_kernel.py": ("tests/cell/test_ft_kernel.py",),
     "afp_drake/controllers/kernels.py": (KERNELS,),
-    "afp_drake/planning/motion_check.py": ("tests/planning/test_motion_check.py",),
+    "afp_drake/planning/motion_check.py": (
+        "tests/planning/test_motion_check_pieces.py",
+        "tests/planning/test_motion_check.py",
+    ),
     "afp_drake/planning/registration.py": ("tests/planning/test_registration.py",),
     "afp_drake/sim/log_signals.py": (
         "tests/sim/test_log_signals.py",
