@@ -115,7 +115,10 @@ TARGETS: dict[str, tuple[str, ...]] = {
         "tests/sim/test_metrics_edges.py",
     ),
     "afp_drake/cell/disturbances.py": ("tests/cell/test_disturbances.py",),
-    "afp_drake/cell/compaction.py": ("tests/cell/test_compaction.py",),
+    "afp_drake/cell/compaction.py": (
+        "tests/cell/test_compaction_pieces.py",
+        "tests/cell/test_compaction.py",
+    ),
     "afp_drake/cell/ft_kernel.py": ("tests/cell/test_ft_kernel.py",),
     "afp_drake/controllers/kernels.py": (KERNELS,),
     "afp_drake/planning/motion_check.py": (
