@@ -304,7 +304,8 @@ class TouchModel:
         # line sees it, not one facet's normal
         g = self.feature_gaps(X_WP, X_WC, line_C)
         k = max(1, len(g) // 5)
-        width = float(np.linalg.norm(line_C[-1] - line_C[0])) * (1 - 1 / 5)
+        # the two ends' mean points are this far apart along the line
+        width = float(np.linalg.norm(line_C[-k:].mean(axis=0) - line_C[:k].mean(axis=0)))
         return float(np.arcsin(min(1.0, abs(g[:k].mean() - g[-k:].mean()) / width)))
 
     def feature_gaps(self, X_WP: RigidTransform, X_WC: RigidTransform, f_C: np.ndarray):

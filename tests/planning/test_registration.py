@@ -2,6 +2,8 @@
 pose are fitted back to it; a plan blind to a DoF is refused naming it; the roller's
 compression model agrees with the press rig."""
 
+import re
+
 import numpy as np
 import pytest
 import trimesh
@@ -186,3 +188,170 @@ def test_the_roller_compression_model_matches_the_press_rig():
     assert model.depth(2.5, curvature=8.0) > model.depth(2.5)
     with pytest.raises(AfpInputError, match="tilted|off the surface"):
         model.depth(2.5, tilt=np.radians(5.0))
+
+
+# --- the fit's pieces -------------------------------------------------------------------
+
+
+def test_touches_pressed_into_the_part_fit_back_with_their_depth(dome_plan):
+    """Each touch pressed 0.4 mm in along its probe (the roller's compression): the fit,
+    told that depth, gives back the pose; told none, it is off by about the depth."""
+    part, courses, model, probes = dome_plan
+    X_true = pose_perturbed(X_WP0, np.r_[0.002, -0.003, 0.001, np.radians([0.3, -0.2, 0.4])])
+    depth = 4e-4
+    touches = []
+    for p in probes:
+        X = _exact_touch(model, p, X_true)
+        u_W = X_WP0.rotation() @ p.u_P
+        touches.append(RigidTransform(X.rotation(), X.translation() + depth * u_W))
+    contacts = [p.p_C_contact for p in probes]
+    names = [p.name for p in probes]
+    seen = []
+
+    def depth_at(i, tilt):
+        seen.append((i, tilt))
+        return depth
+
+    fit = fit_part_pose(model, touches, contacts, depth_at, X_WP0, names)
+    assert course_point_error(courses, fit.X_WP, X_true) < 2e-5
+    assert fit.residual_rms < 2e-6 and np.all(np.abs(fit.residuals) < 1e-5)
+    assert sorted({i for i, _ in seen}) == list(range(len(probes)))
+    assert len(seen) == 4 * len(probes)  # the first depths, then after each of 3 fits
+    assert all(t == 0.0 for _, t in seen[: len(probes)])  # at first: no tilt
+    assert all(0.0 <= t < np.radians(1.0) for _, t in seen[len(probes) :])
+    assert 1 <= fit.iterations < 20
+    assert fit.singular_values.shape == (6,) and fit.singular_values.min() > 0
+    assert fit.sigma.shape == (6,) and np.all(fit.sigma < 1e-4)
+    np.testing.assert_allclose(
+        pose_perturbed(X_WP0, fit.x).GetAsMatrix4(), fit.X_WP.GetAsMatrix4(), atol=1e-15
+    )
+    blind = fit_part_pose(model, touches, contacts, lambda i, tilt: 0.0, X_WP0, names)
+    assert course_point_error(courses, blind.X_WP, X_true) > 2e-4  # the depth unmodelled
+
+
+def test_the_tilt_of_the_axle_is_what_the_depth_model_is_asked_for(dome_plan):
+    """depth_at sees the tilt of each touch's line against the surface found: a tilt the
+    model turns into depth moves the fit."""
+    part, courses, model, probes = dome_plan
+    touches = [_exact_touch(model, p, X_WP0) for p in probes]
+    contacts = [p.p_C_contact for p in probes]
+    names = [p.name for p in probes]
+    flat = fit_part_pose(model, touches, contacts, lambda i, t: 0.0, X_WP0, names)
+    steep = fit_part_pose(model, touches, contacts, lambda i, t: 0.2 * t, X_WP0, names)
+    tilts = [
+        model.tilt(flat.X_WP, T, model.contact_line(c))
+        for T, c in zip(touches, contacts, strict=True)
+    ]
+    assert max(tilts) > 1e-4  # the dome's skin is curved under the flat roller's edge
+    assert course_point_error(courses, steep.X_WP, flat.X_WP) > 1e-5
+    fewer = fit_part_pose(model, touches, contacts, lambda i, t: 0.0, X_WP0, names, iterations=1)
+    assert fewer.iterations == 1
+    once = fit_part_pose(model, touches, contacts, lambda i, t: 0.2 * t, X_WP0, names, outer=1)
+    assert course_point_error(courses, once.X_WP, steep.X_WP) > 1e-7  # more rounds move it
+
+
+def test_a_blind_plan_is_refused_before_the_fit_with_its_names():
+    part = trimesh.creation.box([0.24, 0.3, 0.04])
+    courses = _courses(part)
+    model = TouchModel(part, ROLLER)
+    probes = skin_probes(courses, ROLLER, 6)
+    touches = [X_WP0 @ p.X_PC_at_touch() for p in probes]
+    names = [p.name for p in probes]
+    with pytest.raises(AfpInputError) as e:
+        fit_part_pose(
+            model, touches, [p.p_C_contact for p in probes], lambda i, t: 0.0, X_WP0, names
+        )
+    text = str(e.value)
+    assert text.startswith("part registration: the probe plan cannot see the part's ")
+    assert f"touches: {', '.join(names)}); add touches on faces" in text
+
+
+def test_the_unseen_combination_is_named_largest_first():
+    J = np.zeros((8, 6))
+    J[:, 2] = 1.0  # z seen
+    J[:, 3:] = np.eye(8, 3) * 0.0 + np.random.default_rng(1).normal(size=(8, 3))  # the tilts
+    J[:, 0] = np.random.default_rng(2).normal(size=8)  # x
+    # y unseen, yaw seen: the message names y alone
+    message = unseen_dof_message(J, ["a", "b"])
+    assert message.startswith("the probe plan cannot see the part's y (in the world frame;")
+    assert re.search(r"smallest singular value \S+ < 0\.05; touches: a, b\)", message)
+    mix = np.random.default_rng(3).normal(size=(8, 6))
+    mix[:, 1] = mix[:, 0] * 0.5  # x and y seen only together: a blind x − 2y
+    text = unseen_dof_message(mix, ["t"])
+    assert "cannot see the part's y with x (" in text
+    seen = np.random.default_rng(4).normal(size=(8, 6)) * SCALE_FOR_TEST
+    assert unseen_dof_message(seen, ["t"]) is None
+    few = np.random.default_rng(5).normal(size=(5, 6))  # five touches for six unknowns
+    assert "smallest singular value 0 <" in unseen_dof_message(few, ["t"])
+    weak = seen.copy()
+    weak[:, 5] *= 1e-4  # yaw barely seen: below the least singular value
+    assert "cannot see the part's yaw" in unseen_dof_message(weak, ["t"])
+
+
+SCALE_FOR_TEST = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+
+
+def test_the_roller_polygon_and_its_vertex_lines():
+    r = RollerProbe.cylinder(0.025, 0.030)
+    assert r.polygon_xz.shape == (16, 2) and r.width == 0.030 and r.spacing == 0.001
+    np.testing.assert_allclose(r.polygon_xz[0], [0.0, 0.0], atol=1e-15)  # C: the lowest
+    np.testing.assert_allclose(np.linalg.norm(r.polygon_xz - [0, -0.025], axis=1), 0.025)
+    np.testing.assert_allclose(r.polygon_xz[4], [0.025, -0.025], atol=1e-15)  # a quarter on
+    turned = RollerProbe.cylinder(0.025, 0.03, sides=8, phase=np.pi / 8)
+    assert turned.polygon_xz.shape == (8, 2)
+    assert turned.polygon_xz[0][0] == pytest.approx(0.025 * np.sin(np.pi / 8))
+    pts = r.feature_points_C([0, 4])
+    assert pts.shape == (2 * 31, 3)
+    np.testing.assert_allclose(pts[:31, 1], np.linspace(-0.015, 0.015, 31))
+    np.testing.assert_allclose(pts[:31, [0, 2]], 0.0, atol=1e-15)
+    np.testing.assert_allclose(pts[31:, [0, 2]], [[0.025, -0.025]] * 31, atol=1e-15)
+    coarse = RollerProbe(r.polygon_xz, 0.03, spacing=0.01)
+    assert len(coarse.feature_points_C([0])) == 4
+    assert r.nearest_vertex(np.array([0.024, 0.3, -0.026])) == 4
+    assert r.nearest_vertex(np.array([0.0, -0.01, 0.001])) == 0
+
+
+def test_the_tilt_of_a_roller_line_on_a_flat_part():
+    part = trimesh.creation.box([0.3, 0.3, 0.04])
+    part.apply_translation([0, 0, -0.02])  # top face at z = 0
+    model = TouchModel(part, ROLLER)
+    line = model.contact_line(np.zeros(3))
+    down = RotationMatrixFromRpy(np.pi, 0.0, 0.0)
+    X_flat = RigidTransform(down, [0.0, 0.0, 0.0])
+    assert model.tilt(RigidTransform(), X_flat, line) == pytest.approx(0.0, abs=1e-12)
+    for deg in (0.5, 2.0):
+        tilted = RigidTransform(down @ RotationMatrixFromRpy(np.radians(deg), 0, 0), [0, 0, 0.001])
+        # on a flat part the gaps are linear along the line: the tilt is exact
+        assert model.tilt(RigidTransform(), tilted, line) == pytest.approx(
+            np.radians(deg), rel=1e-9
+        )
+    steep = RigidTransform(down @ RotationMatrixFromRpy(np.radians(80), 0, 0), [0, 0, 0.02])
+    assert model.tilt(RigidTransform(), steep, line) <= np.pi / 2  # clipped: arcsin(≤ 1)
+    gaps = model.feature_gaps(RigidTransform(), RigidTransform(down, [0, 0, 0.003]), line)
+    np.testing.assert_allclose(gaps, 0.003, atol=1e-12)  # above the top face: outside
+    inside = model.feature_gaps(RigidTransform(), RigidTransform(down, [0, 0, -0.002]), line)
+    np.testing.assert_allclose(inside, -0.002, atol=1e-12)
+    away = model.feature_gaps(RigidTransform(), RigidTransform(down, [2.0, 0, 0]), line)
+    assert np.isinf(away).all()  # no face near: infinitely far
+
+
+def RotationMatrixFromRpy(r, p, y):  # noqa: N802 (Drake's naming)
+    return RollPitchYaw(r, p, y).ToRotationMatrix()
+
+
+def test_the_error_measures():
+    courses = [
+        Course.from_points(
+            "T01", np.array([[0.1, 0, 0], [0.2, 0, 0]]), np.tile([0, 0, 1.0], (2, 1))
+        )
+    ]
+    a = RigidTransform()
+    b = RigidTransform(RollPitchYaw(0, 0, 0.01), [0.0, 0.001, 0.0])
+    expected = max(np.linalg.norm(b @ p - p) for p in courses[0].positions)
+    assert course_point_error(courses, a, b) == pytest.approx(expected)
+    assert rotation_error_deg(a, b) == pytest.approx(np.degrees(0.01))
+    x = np.r_[0.001, 0.002, 0.003, 0.01, -0.02, 0.03]
+    X = pose_perturbed(X_WP0, x)
+    np.testing.assert_allclose(X.translation(), X_WP0.translation() + x[:3])
+    R = RollPitchYaw(x[3:]).ToRotationMatrix() @ X_WP0.rotation()
+    np.testing.assert_allclose(X.rotation().matrix(), R.matrix(), atol=1e-15)
