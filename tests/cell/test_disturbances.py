@@ -442,3 +442,28 @@ def test_bad_disturbance_fields_are_named(key, value, names):
     config = with_values(config, {key: value})
     with pytest.raises(AfpInputError, match=names.replace(".", r"\.")):
         validate_config(config)
+
+
+def test_friction_and_payload_limits_word_for_word():
+    JointFrictionConfig(coulomb=[0.0] * 5 + [0.5]).validate()  # zero is a value
+    JointFrictionConfig(coulomb=[0.5] * 6, static=[0.5] * 6).validate()
+    with pytest.raises(AfpInputError) as e:
+        JointFrictionConfig(coulomb=[1.0] * 5 + [-0.1]).validate()
+    assert str(e.value) == (
+        "cell.joint_friction.coulomb = [1.0, 1.0, 1.0, 1.0, 1.0, -0.1] must be 6 finite values ≥ 0"
+    )
+    with pytest.raises(AfpInputError) as e:
+        PayloadConfig(p_HPcm=[0.0, float("nan"), 0.0]).validate()
+    assert str(e.value).endswith("must be 3 finite values")  # no sign asked of a position
+    PayloadConfig(p_HPcm=[0.3, 0.0, 0.0]).validate()  # at the limit
+    with pytest.raises(AfpInputError) as e:
+        PayloadConfig(p_HPcm=[0.3, 0.01, 0.0]).validate()
+    assert str(e.value) == (
+        "cell.payload.p_HPcm = [0.3, 0.01, 0.0] is 0.3 m from the sensor face; a payload on "
+        "the head is within 0.3 m of it"
+    )
+    PayloadConfig(radius=0.1).validate()
+    for bad in (0.0, 0.1001, float("nan")):
+        with pytest.raises(AfpInputError) as e:
+            PayloadConfig(radius=bad).validate()
+        assert str(e.value) == f"cell.payload.radius = {bad!r} must be in (0, 0.1] m"
