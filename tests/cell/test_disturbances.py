@@ -467,3 +467,50 @@ def test_friction_and_payload_limits_word_for_word():
         with pytest.raises(AfpInputError) as e:
             PayloadConfig(radius=bad).validate()
         assert str(e.value) == f"cell.payload.radius = {bad!r} must be in (0, 0.1] m"
+
+
+def test_friction_settings_each_limit_and_message():
+    for name in ("stribeck_velocity", "smoothing_velocity"):
+        for ok in (1e-4, 10.0):
+            JointFrictionConfig(**{name: ok}).validate()
+        for bad in (0.99e-4, 10.01, float("inf")):
+            with pytest.raises(AfpInputError) as e:
+                JointFrictionConfig(**{name: bad}).validate()
+            assert (
+                str(e.value) == f"cell.joint_friction.{name} = {bad!r} must be in [1e-4, 10] rad/s"
+            )
+    with pytest.raises(AfpInputError) as e:
+        JointFrictionConfig(static=[1.0] * 6).validate("f")
+    assert str(e.value) == "f.static is set but f.coulomb is empty"
+    with pytest.raises(AfpInputError) as e:
+        JointFrictionConfig(coulomb=[1.0] * 6, static=[1.0] * 5).validate()
+    assert (
+        str(e.value)
+        == "cell.joint_friction.static = [1.0, 1.0, 1.0, 1.0, 1.0] must be 6 finite values ≥ 0"
+    )
+    with pytest.raises(AfpInputError, match=r"static = \[-1\.0, .* must be 6 finite values ≥ 0"):
+        JointFrictionConfig(coulomb=[0.0] * 6, static=[-1.0] + [1.0] * 5).validate()
+    JointFrictionConfig(coulomb=[1.0] * 6, static=[1.0] * 6).validate()  # equal: allowed
+    with pytest.raises(AfpInputError) as e:
+        JointFrictionConfig(coulomb=[1.0] * 6, static=[1.0] * 5 + [0.9]).validate()
+    assert str(e.value) == (
+        "cell.joint_friction.static = [1.0, 1.0, 1.0, 1.0, 1.0, 0.9] must be ≥ coulomb = "
+        "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0] joint by joint (breakaway friction is at least the "
+        "sliding friction)"
+    )
+
+
+def test_tow_settings_each_limit_and_message():
+    for name, unit in (("tension", "N"), ("amplitude", "N"), ("frequency", "Hz")):
+        TowTensionConfig(**{name: 100.0}).validate()
+        TowTensionConfig(**{name: 0.0}).validate()
+        for bad in (100.5, -0.1, float("nan")):
+            with pytest.raises(AfpInputError) as e:
+                TowTensionConfig(**{name: bad}).validate()
+            assert (
+                str(e.value) == f"scenario.tow_tension.{name} = {bad!r} must be in [0, 100] {unit}"
+            )
+    with pytest.raises(AfpInputError) as e:
+        TowTensionConfig(site="roller").validate("t")
+    assert str(e.value) == "t.site = 'roller'; use 'head' or 'arm'"
+    TowTensionConfig(site="arm").validate()
