@@ -200,7 +200,10 @@ def motion_clearances(
         roller = phase in ROLLER_FREE and (touchdown or phase != Phase.DESCENT)
         times = np.concatenate([_sample_times(s) for s in segs])
         q = trajectory.q_d.vector_values(times)
-        name = course_names[i] if 0 <= i < len(course_names) else "the start"
+        if i < 0:
+            name = "the start"
+        else:
+            name = course_names[i] if i < len(course_names) else f"#{i + 1}"
         row = _least(checker, name, phase, times, q, roller, min_clearance)
         arm = _least(checker, name, phase, times, q, False, min_clearance) if roller else row
         rows.append(dataclasses.replace(row, arm_clearance_m=arm.clearance_m, arm_body=arm.body))

@@ -376,13 +376,19 @@ def validate_config(config: SimulationConfig) -> None:
     validate_ply(config.ply)
     if not (np.isfinite(config.log_period) and config.log_period > 0):
         raise AfpInputError(f"log_period = {config.log_period!r} must be > 0 s")
-    if s.duration / config.log_period > MAX_LOG_SAMPLES:
+    if too_many_log_samples(s.duration, config.log_period):
         raise AfpInputError(log_size_message(s.duration, config.log_period))
+
+
+def too_many_log_samples(run_s: float, log_period: float) -> bool:
+    """More than MAX_LOG_SAMPLES samples (a whole number: 600 s at 0.6 ms is 1e6, whatever
+    the division rounds to)."""
+    return run_s / log_period > MAX_LOG_SAMPLES * (1 + 1e-9)
 
 
 def log_size_message(run_s: float, log_period: float) -> str:
     return (
         f"log_period = {log_period:g} s over a {run_s:g} s run is "
-        f"{run_s / log_period:.3g} log samples, above {MAX_LOG_SAMPLES:.0e}; raise log_period "
-        "(e.g. 0.001 s) or shorten the run"
+        f"{run_s / log_period:,.0f} log samples, above {MAX_LOG_SAMPLES:,.0f}; raise "
+        "log_period (e.g. 0.001 s) or shorten the run"
     )

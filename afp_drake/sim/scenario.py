@@ -50,10 +50,10 @@ from afp_drake.planning.trajectory import (
 from afp_drake.sim.config import (
     ALL_COURSES,
     MAX_DURATION_S,
-    MAX_LOG_SAMPLES,
     PART_SCENARIO,
     SimulationConfig,
     log_size_message,
+    too_many_log_samples,
     validate_config,
 )
 from afp_drake.sim.resolve import alias_lookalikes
@@ -392,8 +392,8 @@ def _check_run_size(config: SimulationConfig, trajectory: JointTrajectory) -> No
     run_s = run_end_time(config, trajectory)  # a one-pass run is as long as its courses
     if run_s > MAX_DURATION_S:
         raise AfpInputError(
-            f"the planned run is {run_s:.0f} s, above the {MAX_DURATION_S:g} s this tool logs "
+            f"the planned run is {run_s:.1f} s, above the {MAX_DURATION_S:g} s this tool logs "
             "in memory; give fewer courses (scenario.courses) or a shorter duration"
         )
-    if run_s / config.log_period > MAX_LOG_SAMPLES:
+    if too_many_log_samples(run_s, config.log_period):
         raise AfpInputError(log_size_message(run_s, config.log_period))

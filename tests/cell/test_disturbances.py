@@ -39,11 +39,12 @@ def short_config(controller="pid-nn", **changes):
     return with_values(preset("II", 3, controller), SHORT | changes)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def short_run():
-    """One 1 s run per distinct setting, shared by the tests of this module (a fixture,
-    not a module-level cache: `make mutate` runs each mutant in a process forked from one
-    that has imported this module, and a cache there would hand it unmutated runs)."""
+    """One 1 s run per distinct setting within a test (a function-scoped fixture, not a
+    module-level cache: `make mutate` runs each mutant in a process forked from one that
+    has imported this module, where a cache would hand it unmutated runs, and maps a
+    mutant only to the tests that run it)."""
     runs = {}
 
     def run(key, controller="pid-nn", **changes):

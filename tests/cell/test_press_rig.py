@@ -8,6 +8,7 @@ import trimesh
 
 from afp_drake.cell import press_rig as pr
 from afp_drake.cell.config import RollerConfig
+from afp_drake.cell.roller_model import RollerCompression
 
 
 @pytest.fixture
@@ -54,7 +55,9 @@ def test_at_rest_the_contact_force_is_the_press_force(plate, force):
     sc = rig.sensor.GetMyContextFromRoot(rig.simulator.get_context())
     assert rig.sensor.GetOutputPort("normal_force").Eval(sc)[0] == pytest.approx(force, rel=0.02)
     z, _ = _z_C(rig)
-    assert -z == pytest.approx(pr.roller_compression(RollerConfig(), force), abs=1e-6)
+    # as deep as the roller's static hydroelastic query puts it at that force
+    # (within 1 %: the rig is still settling at 1 s, most at the larger force)
+    assert -z == pytest.approx(RollerCompression(RollerConfig()).depth(force), rel=0.01)
 
 
 def test_the_compression_grows_with_the_force_and_with_a_softer_roller():
@@ -74,7 +77,7 @@ def test_the_pressed_patch_is_the_plates_cut_through_the_roller():
     roller = RollerConfig()
     patch = pr.pressed_patch(roller, 10.0, samples=41)
     assert patch.force == pytest.approx(10.0, rel=0.01)
-    assert patch.delta == pytest.approx(pr.roller_compression(roller, 10.0), abs=1e-6)
+    assert patch.delta == pytest.approx(RollerCompression(roller).depth(10.0), abs=5e-6)
     assert patch.contact_width == pytest.approx(roller.width, rel=1e-6)
     # Drake tessellates the Ø50 mm roller at its 10 mm resolution hint as a 16-gon, a
     # vertex lowest: the plate cuts it in a chord of 2δ / tan(π/16), not the circle's

@@ -91,9 +91,12 @@ def test_a_curve_interpolated_at_a_force():
     assert str(e.value) == "the FE press reached 10 N; 10.5 N is past it (a larger delta_max)"
     with pytest.raises(AfpInputError):
         curve.at_force(-0.1)
-    # dF/dδ from the increments either side: 2e4 N/m, then 4e4 N/m
-    assert curve.stiffness_at(2.0) == pytest.approx(np.gradient(curve.force, curve.delta)[1])
+    # dF/dδ, second order between unequal steps h1 = 1e-4, h2 = 2e-4 m at the middle
+    # knot, (h1² F2 − h2² F0 + (h2² − h1²) F1) / (h1 h2 (h1 + h2)) = 8e4/3 N/m; one-sided
+    # at the end, (10 − 2) / 2e-4 = 4e4 N/m
+    assert curve.stiffness_at(2.0) == pytest.approx(8e4 / 3)
     assert curve.stiffness_at(10.0) == pytest.approx(4e4)
+    assert curve.stiffness_at(6.0) == pytest.approx(0.5 * (8e4 / 3 + 4e4))
 
 
 @pytest.mark.parametrize(

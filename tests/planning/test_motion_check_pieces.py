@@ -181,7 +181,7 @@ def test_the_phases_are_grouped_by_course_and_the_roller_counted_where_it_is_fre
     assert [r.roller_checked for r in without if r.phase == "DESCENT"] == [False, False]
     assert [r.roller_checked for r in without if r.phase == "APPROACH"] == [True]
     beyond = mc.motion_clearances(checker, _trajectory(segments), ["T01"], 0.0)
-    assert [r.course for r in beyond][-3:] == ["the start"] * 3  # no name for course 1
+    assert [r.course for r in beyond][-3:] == ["#2"] * 3  # no name for course 1: its number
 
 
 def test_the_checker_samples_the_part_at_its_spacing_and_leaves_the_config_alone():

@@ -174,7 +174,11 @@ def test_the_part_must_stay_above_the_mount_and_out_of_the_base():
         "[0.05, -0.05, 0.1] m"
     )
     assert pl.base_overlap(plate, RigidTransform([0.1, 0.0, 0.28])) == ""  # above the column
-    assert pl.base_overlap(plate, RigidTransform([0.1501, 0.0, 0.1])) == ""  # just outside
+    # the nearest corner (x − 0.05, ±0.05): 99.9 mm from the axis at x = 0.1365, 100.2 at 0.1368
+    assert pl.base_overlap(plate, RigidTransform([0.1365, 0.0, 0.1])).startswith(
+        "the part overlaps"
+    )
+    assert pl.base_overlap(plate, RigidTransform([0.1368, 0.0, 0.1])) == ""
 
 
 def _plate_part(tmp_path, size=(0.08, 0.05)):

@@ -326,7 +326,7 @@ def test_the_tilt_of_a_roller_line_on_a_flat_part():
             np.radians(deg), rel=1e-9
         )
     steep = RigidTransform(down @ RotationMatrixFromRpy(np.radians(80), 0, 0), [0, 0, 0.02])
-    assert model.tilt(RigidTransform(), steep, line) <= np.pi / 2  # clipped: arcsin(≤ 1)
+    assert model.tilt(RigidTransform(), steep, line) == pytest.approx(np.radians(80), rel=1e-9)
     gaps = model.feature_gaps(RigidTransform(), RigidTransform(down, [0, 0, 0.003]), line)
     np.testing.assert_allclose(gaps, 0.003, atol=1e-12)  # above the top face: outside
     inside = model.feature_gaps(RigidTransform(), RigidTransform(down, [0, 0, -0.002]), line)

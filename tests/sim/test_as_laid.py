@@ -19,18 +19,20 @@ F_D = 10.0
 BINS = SimulationConfig().ply.profile_bins
 
 
-def _frame(lateral_sign=1.0):
+def _frame(flip_yaw=False):
     frame = np.zeros((N, 19))
     x = np.arange(N) * DX
     frame[:, TASK_FRAME_SLICES["p_WC_desired"]] = np.c_[x, np.zeros(N), np.zeros(N)]
     frame[:, TASK_FRAME_SLICES["normal_W"]] = [0.0, 0.0, 1.0]
-    R = np.array([[1.0, 0, 0], [0, lateral_sign, 0], [0, 0, -lateral_sign]])
+    # T = [feed, lateral, into the part]: the feed +x, z_T = −n; y_T = z_T × x_T = −y, which
+    # is −(n × t); the wrist turned (flip_yaw) feeds along −x_T, y_T = +y = +(n × t)
+    R = np.diag([-1.0, 1.0, -1.0]) if flip_yaw else np.diag([1.0, -1.0, -1.0])
     frame[:, TASK_FRAME_SLICES["R_WT"]] = R.reshape(-1)
     frame[40:380, TASK_FRAME_SLICES["force_armed"]] = 1.0
     return frame
 
 
-def _log(lateral_sign=1.0, compaction=True):
+def _log(flip_yaw=False, compaction=True):
     x = np.arange(N) * DX
     force = np.zeros(N)
     force[60:350] = F_D
@@ -39,7 +41,7 @@ def _log(lateral_sign=1.0, compaction=True):
     force[385:] = F_D  # and after it
     log = {
         "t": np.arange(N) * 1e-3,
-        "task_frame": _frame(lateral_sign),
+        "task_frame": _frame(flip_yaw),
         "contact_normal_force": force[:, None],
         "p_contact_W": np.c_[x, np.full(N, 0.002), np.zeros(N)],  # 2 mm off the mid-plane
         "p_WC": np.c_[x, np.zeros(N), np.full(N, 0.01)],
@@ -95,7 +97,8 @@ def test_the_compaction_profiles_are_the_probes_samples_over_the_whole_pressed_s
     out = al.as_laid(log, _handles())
     k = np.arange(60, 350)
     k = k[k % DIAGNOSTICS_EVERY == 0]
-    np.testing.assert_array_equal(out["profiles"], log["compaction"][k, :BINS])
+    # sampled along y_T = −(n × t): each row put along n × t, reversed
+    np.testing.assert_array_equal(out["profiles"], log["compaction"][k, :BINS][:, ::-1])
     assert 200 in k and 210 in k  # the lift-off's samples count, unpressed
     np.testing.assert_allclose(out["contact_force"], log["contact_normal_force"][k, 0])
     np.testing.assert_allclose(out["elastic_force"], 0.9 * log["contact_normal_force"][k, 0])
@@ -107,14 +110,15 @@ def test_the_compaction_profiles_are_the_probes_samples_over_the_whole_pressed_s
     )
 
 
-def test_a_profile_sampled_along_a_turned_lateral_is_put_along_n_x_t():
-    log = _log(lateral_sign=-1.0)
+def test_with_the_wrist_turned_the_profile_is_already_along_n_x_t():
+    log = _log(flip_yaw=True)
     out = al.as_laid(log, _handles())
     k = np.arange(60, 350)
     k = k[k % DIAGNOSTICS_EVERY == 0]
-    np.testing.assert_array_equal(out["profiles"], log["compaction"][k, :BINS][:, ::-1])
-    straight = al.as_laid(_log(), _handles())
-    np.testing.assert_array_equal(straight["profiles"][:, 0], log["compaction"][k, 0])
+    np.testing.assert_array_equal(out["profiles"], log["compaction"][k, :BINS])
+    default = al.as_laid(_log(), _handles())
+    np.testing.assert_array_equal(default["profiles"][:, -1], log["compaction"][k, 0])
+    np.testing.assert_allclose(out["centre"], default["centre"], atol=1e-15)
 
 
 def test_where_the_probe_saw_no_contact_the_band_centre_is_the_logs():

@@ -46,7 +46,8 @@ def test_the_tool_load_from_six_poses():
     assert abs(e["tool_mass_kg"]) <= 0.005 and e["tool_com_m"] <= 0.005
     assert e["ft_force_offset_n"] <= 0.03
     assert ident.tool_mass == pytest.approx(e["true_tool_mass_kg"], abs=0.005)
-    assert e["true_tool_mass_kg"] == pytest.approx(1.0 + 0.23)
+    # the head (0.90 kg) and the roller (0.10 kg) beyond the sensor (models/afp_head.urdf)
+    assert e["true_tool_mass_kg"] == pytest.approx(0.90 + 0.10 + 0.23)
     np.testing.assert_allclose(ident.ft_force_offset, LOAD["ft_sensor.bias_force"], atol=0.03)
     load = result.report["tool_load"]
     assert load["poses"] == 6 and 1 <= load["condition_number"] < 100
@@ -232,12 +233,14 @@ def test_the_errors_against_the_truth_in_closed_form():
     np.testing.assert_allclose(e["friction_viscous_rel"], [0.1, 0, 0, 0, 0, 0], atol=1e-12)
     assert e["true_tool_mass_kg"] == pytest.approx(true_mass)
     np.testing.assert_allclose(e["true_tool_com_m"], true_com)
-    none = cm.truth_errors(preset(), cell, IdentifiedCell())
+    plain = preset()
+    cell = add_afp_cell(DiagramBuilder(), plain.cell, prepare_run(plain).part_mesh)
+    none = cm.truth_errors(plain, cell, IdentifiedCell())
     assert set(none) == {"true_tool_mass_kg", "true_tool_com_m"}
     assert none["true_tool_mass_kg"] == pytest.approx(m0)
     frictionless = cm.truth_errors(
-        preset(), cell, IdentifiedCell(friction_coulomb=[1.0] * 6, friction_viscous=[1.0] * 6)
+        plain, cell, IdentifiedCell(friction_coulomb=[1.0] * 6, friction_viscous=[1.0] * 6)
     )
     assert np.isnan(frictionless["friction_coulomb_rel"]).all()  # no true Coulomb friction
-    damping = [j.default_damping() for j in cell.arm_joints]
-    assert frictionless["friction_true_viscous"] == damping
+    # the URDF's joint damping (models/lwa4p.urdf), the cell's viscous friction
+    assert frictionless["friction_true_viscous"] == [15.7, 13.9, 17.9, 13.6, 4.5, 4.7]

@@ -153,7 +153,8 @@ def test_commissioning_lines():
 
 
 def test_worst_of_the_relative_errors():
-    assert out._worst_pct([0.012, -0.5, 0.034]) == "3.4 %"
+    assert out._worst_pct([0.012, 0.5, 0.034]) == "50 %"  # relative errors, ≥ 0
+    assert out._worst_pct([0.012, 0.034]) == "3.4 %"
     assert out._worst_pct([float("nan"), 0.2]) == "20 %"
     assert out._worst_pct([]) == "n/a"
 

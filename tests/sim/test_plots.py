@@ -291,7 +291,9 @@ def test_the_3d_path_at_equal_scale_with_ticks_in_proportion(figures):
 def test_a_parts_figures_name_the_part_and_its_courses():
     handles = _handles("part", paths=("T03", "T04", "T03"))
     assert pl._run_label(handles) == "mould.stl, courses T03, T04, pid-nn"
-    assert pl._run_label(_handles("I")) == "Scenario I, test 3, pid-nn"
+    scenario_i = _handles("I")
+    scenario_i.config.scenario.test = 1
+    assert pl._run_label(scenario_i) == "Scenario I, test 1, pid-nn"
 
 
 def test_a_figure_is_saved_and_closed(tmp_path):

@@ -135,13 +135,13 @@ def test_where_a_run_ends_and_how_big_it_may_be():
     with pytest.raises(AfpInputError) as e:
         sn._check_run_size(config, long)
     assert str(e.value) == (
-        "the planned run is 600 s, above the 600 s this tool logs in memory; give fewer "
+        "the planned run is 600.4 s, above the 600 s this tool logs in memory; give fewer "
         "courses (scenario.courses) or a shorter duration"
     )
     config.log_period = 2.9e-5
     with pytest.raises(AfpInputError) as e:
         sn._check_run_size(config, traj)
-    assert str(e.value).startswith("log_period = 2.9e-05 s over a 30 s run is 1.03e+06 log")
+    assert str(e.value).startswith("log_period = 2.9e-05 s over a 30 s run is 1,034,483 log")
     config.log_period = 3e-5
     sn._check_run_size(config, traj)  # 1e6 samples: the most
 

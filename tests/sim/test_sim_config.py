@@ -115,15 +115,16 @@ def test_the_limits_themselves_are_valid():
         ("scenario.perturbation.site", "head"),
         ("scenario.approach", "planned"),
         ("scenario.initial_position", [0.4, 0.1, 0.45]),
-        ("log_period", 6e-4),  # 600 s in 1e6 samples
     ):
         sc.validate_config(_set(preset(), key, value))
+    long = _set(_set(preset(), "scenario.duration", 600.0), "log_period", 6e-4)
+    sc.validate_config(long)  # 600 s in 1e6 samples: the most
 
 
 def test_the_log_must_fit_in_memory():
-    assert sc.log_size_message(100.0, 1e-4) == (
-        "log_period = 0.0001 s over a 100 s run is 1e+06 log samples, above 1e+06; raise "
-        "log_period (e.g. 0.001 s) or shorten the run"
+    assert sc.log_size_message(100.0, 0.5e-4) == (
+        "log_period = 5e-05 s over a 100 s run is 2,000,000 log samples, above 1,000,000; "
+        "raise log_period (e.g. 0.001 s) or shorten the run"
     )
     at_limit = _set(_set(preset(), "scenario.duration", 100.0), "log_period", 1e-4)
     sc.validate_config(at_limit)  # 1e6 samples: the most a run may hold

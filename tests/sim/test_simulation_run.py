@@ -147,8 +147,20 @@ def test_the_summary_reads_the_nets_bounds_and_says_when_the_log_is_not_finite(s
     s = sm.summarize_log(log, sim.handles)
     assert s["log_finite"] is True
     assert len(s["nn_force_near_bound_pct"]) == 1 and len(s["nn_position_near_bound_pct"]) == 6
-    assert all(0.0 <= x <= 100.0 for x in s["nn_position_near_bound_pct"])
-    assert 0.0 <= s["nn_force_near_bound_pct"][0] <= 100.0
+    # the share of the contact phase (on the course from its first touch) within 10 % of λ
+    on = np.round(log["task_frame"][:, 15]) == 3
+    first = np.flatnonzero(on & (log["contact_area"][:, 0] > 0))[0]
+    phase = on & (np.arange(len(on)) >= first)
+    assert phase.sum() > 100
+    c = sim.config.controller
+    for net, lam in (
+        ("nn_position", c.nn_position.output_gain),
+        ("nn_force", c.nn_force.output_gain),
+    ):
+        ratio = np.abs(log[f"{net}_tau"][phase]) / np.asarray(lam)
+        np.testing.assert_allclose(
+            s[f"{net}_near_bound_pct"], 100.0 * np.mean(ratio >= 0.9, axis=0), atol=1e-9
+        )
     assert s["nn_position_weight_norm_max"] == pytest.approx(log["nn_position_weight_norm"].max())
     log["tau"] = log["tau"].copy()
     log["tau"][5, 0] = np.nan
