@@ -278,3 +278,80 @@ def test_the_search_keeps_a_placement_that_lays_every_course(cell, tmp_path):
     assert pl.check_courses(cell, pl._in_world(courses, X), part, X) == []
     # among placements as good, the one nearest where the gains were tuned
     assert pl._home_distance(choice.placement, courses) < 0.1
+
+
+def test_candidates_of_courses_off_the_parts_origin_and_of_a_long_part(tmp_path):
+    part = _plate_part(tmp_path)
+    off = [
+        _line([0.01, 0.005, 0.002], [0.03, 0.005, 0.004]),
+        _line([0.01, 0.015, 0.0], [0.03, 0.015, 0.0]),
+    ]
+    pts = np.concatenate([c.points_W for c in off])
+    for c in pl.candidate_placements(part, off):
+        X = c.X_WP()
+        placed = pts @ X.rotation().matrix().T + X.translation()
+        lo, hi = placed.min(axis=0), placed.max(axis=0)
+        assert any(abs((lo[0] + hi[0]) / 2 - d) < 1e-6 for d in pl.DISTANCES_M)
+        assert abs((lo[1] + hi[1]) / 2) < 1e-6
+        assert any(abs(hi[2] - h) < 1e-6 for h in pl.HEIGHTS_M)
+    for c in pl.candidate_placements(part, off, upside_down=True):
+        X = c.X_WP()
+        placed = pts @ X.rotation().matrix().T + X.translation()
+        lo, hi = placed.min(axis=0), placed.max(axis=0)
+        assert any(abs((lo[0] + hi[0]) / 2 - d) < 1e-6 for d in pl.DISTANCES_M)
+        assert abs((lo[1] + hi[1]) / 2) < 1e-6
+        assert any(abs(hi[2] - h) < 1e-6 for h in pl.HEIGHTS_M)
+    # a long part: along x_W (yaw 0, 180) it reaches into the base column at the nearest
+    # distance; across (yaw 90, 270) it does not
+    long = _plate_part(tmp_path, size=(0.46, 0.04))
+    along = [_line([-0.2, 0.0, 0.0], [0.2, 0.0, 0.0])]
+    found = pl.candidate_placements(long, along)
+    kept = {(c.rpy_WP_deg[2], round(c.X_WP().multiply([0.0, 0.0, 0.0])[0], 3)) for c in found}
+    assert len(found) < len(pl.YAWS_DEG) * len(pl.DISTANCES_M) * len(pl.HEIGHTS_M)
+    assert all(yaw in (90.0, 270.0) for yaw, x in kept if x < 0.33)
+    assert any(yaw == 0.0 for yaw, _ in kept)  # along x further out: clear of the base
+
+
+def test_home_distance_of_courses_off_the_parts_origin():
+    off = [_line([0.01, 0.005, 0.002], [0.03, 0.025, 0.004])]  # centre (0.02, 0.015), top 0.004
+    placement = PartPlacement([0.33, -0.015, 0.186], [0.0, 0.0, 0.0])
+    assert pl._home_distance(placement, off) == pytest.approx(0.0, abs=1e-12)
+    down = PartPlacement([0.37, 0.015, 0.2], [180.0, 0.0, 0.0])  # turned over about x
+    # as placed: centre (0.39, −0.0 …): x 0.37 + 0.02, y 0.015 − 0.015, top 0.2 − 0.002
+    assert pl._home_distance(down, off) == pytest.approx(np.hypot(0.04, 0.008), rel=1e-9)
+
+
+def test_tool_rotations_from_normals_and_tangents_of_any_length():
+    n = np.array([[0.0, 0.0, 2.0], [0.0, 0.6, 0.8]])
+    t = np.array([[3.0, 0.0, 0.5], [1.0, 0.0, 0.0]])  # not square to the normal, not unit
+    for flip in (False, True):
+        R = pl._tool_rotations(n, t, flip)
+        for k in range(2):
+            np.testing.assert_allclose(R[k].T @ R[k], np.eye(3), atol=1e-12)
+            assert np.linalg.det(R[k]) == pytest.approx(1.0)
+            z = -n[k] / np.linalg.norm(n[k])
+            np.testing.assert_allclose(R[k][:, 2], z, atol=1e-12)
+            x = t[k] - (t[k] @ z) * z
+            x = (-x if flip else x) / np.linalg.norm(x)
+            np.testing.assert_allclose(R[k][:, 0], x, atol=1e-12)
+
+
+def test_the_course_is_sampled_every_step_from_its_start(cell):
+    far = _line([0.45, 0.0, 0.19], [1.05, 0.0, 0.19], n=61)
+    reach = _check(cell, far, lift=0.0, exact_fallback=False, step=0.03)
+    # evenly spaced samples at most 30 mm apart, as few as that allows: the course's
+    # length in m = ceil(L / 30 mm) intervals (L is 0.6 m and a hair: 21 of 28.6 mm)
+    L = far.length
+    m = int(np.ceil(L / 0.03))
+    assert L / m <= 0.03 < L / (m - 1)
+    s = reach.problem.s_m
+    assert abs(s / (L / m) - round(s / (L / m))) < 1e-9
+
+
+def test_the_below_the_mount_message_rounds_to_the_millimetre():
+    plate = np.array([[x, y, 0.0] for x in (-0.05, 0.05) for y in (-0.05, 0.05)])
+    assert pl.base_overlap(plate, RigidTransform([0.4, 0.0, -0.01249])).startswith(
+        "the part reaches -12 mm below"
+    )
+    corner = pl.base_overlap(plate + [0.00012, 0.0, 0.0], RigidTransform([0.1, 0.0, 0.1]))
+    assert corner.endswith("e.g. at [0.05, -0.05, 0.1] m")  # to the millimetre
