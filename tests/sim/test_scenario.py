@@ -280,3 +280,124 @@ def test_a_searched_placement_is_put_in_a_copy_of_the_config(tmp_path):
     ]
     prepared = sn.prepare_run(config)
     assert prepared.placement.placement == choice.placement
+
+
+def test_more_of_the_course_rules():
+    paper = preset("I")
+    paper.scenario.courses = ["T1", "T03"]
+    assert _names(paper) == [("T36", "T1"), ("T03", "")]
+    part = preset("part")
+    five = [SimpleNamespace(name=f"T{i:02d}") for i in range(1, 6)]
+    part.scenario.courses = ["all"]
+    assert {alias for _, alias in _names(part, five)} == {""}
+    unpadded = [SimpleNamespace(name=n) for n in ("T8", "T9", "T10")]  # not in name order
+    part.scenario.courses = ["T10", "T8"]
+    assert _names(part, unpadded) == [("T8", ""), ("T10", "")]
+    paper.scenario.courses = ["T1", "T36", "T2", "T30"]
+    with pytest.raises(AfpInputError, match=r"lays T30, T36 twice \(T1-T6 are aliases"):
+        _names(paper)
+    config = preset()
+    config.scenario.duration = 0.5
+    assert sn.run_end_time(config, SimpleNamespace(end_time=30.0)) == 0.5
+
+
+def test_two_lookalikes_in_the_start_message():
+    config = preset("II")
+    config.scenario.courses = ["T03", "T05"]
+    text = sn._start_message(config, "T03", "why")
+    notes = sn.alias_lookalikes(config)
+    assert len(notes) == 2 and f"why; {notes[0]}; {notes[1]}. Start nearer" in text
+
+
+def test_an_unreachable_start_is_named_by_the_plan():
+    config = with_values(preset("II", 3, "pid"), {"scenario.initial_offset": [0.0, 0.0, 0.6]})
+    with pytest.raises(AfpInputError) as e:
+        sn.plan_scenario(_cell(config), config)
+    text = str(e.value)
+    assert text.startswith(
+        "the run's start, scenario.initial_offset = [0.0, 0.0, 0.6] m from the start of course "
+        "T36: initial tool pose at "
+    )
+    assert "is not reachable (" in text and "--set scenario.approach=planned" in text
+
+
+def test_the_plans_reference_by_approach_hold_and_unload():
+    from afp_drake.planning.reference import Phase
+
+    config = with_values(preset("II", 1, "pid"), {"scenario.hold_at_start": 3.0})
+    plan = sn.plan_scenario(_cell(config), config)
+    first = plan.trajectory.reference.segments[0]
+    assert first.phase == Phase.HOLD and first.duration == pytest.approx(3.0)
+    # the paper's set-up: q_d waits at the course's stand-off, not at the initial pose
+    X = first.pose(0.0)
+    assert np.linalg.norm(X.translation() - plan.X_WC0.translation()) > 0.1
+    unload = [s for s in plan.trajectory.reference.segments if s.phase == Phase.UNLOAD][0]
+    c = config.controller
+    rise = roller_compression(config.cell.roller, c.f_d) - roller_compression(
+        config.cell.roller, c.unload_force
+    )
+    lift = np.linalg.norm(
+        unload.pose(unload.t1).translation() - unload.pose(unload.t0).translation()
+    )
+    assert c.unload_force > 0 and lift == pytest.approx(rise, rel=1e-9)
+    planned = with_values(config, {"scenario.approach": "planned", "scenario.hold_at_start": 1.0})
+    p = sn.plan_scenario(_cell(planned), planned)
+    head = p.trajectory.reference.segments[0]
+    assert head.phase == Phase.HOLD and head.duration == pytest.approx(1.0)
+    np.testing.assert_allclose(head.pose(0.0).translation(), p.X_WC0.translation(), atol=1e-12)
+    assert p.trajectory.reference.segments[1].phase == Phase.APPROACH
+
+
+def test_the_motion_check_counts_the_roller_in_the_descent_only_with_a_touch_down():
+    config = with_values(
+        preset("II", 1, "pid"),
+        {"scenario.approach": "planned", "scenario.initial_position": [0.40, 0.10, 0.45]},
+    )
+    rows = {r.phase: r for r in sn.plan_scenario(_cell(config), config).motion_clearance}
+    assert rows["DESCENT"].roller_checked
+    flat = with_values(config, {"trajectory.touchdown_standoff": 0.0})
+    rows = {r.phase: r for r in sn.plan_scenario(_cell(flat), flat).motion_clearance}
+    assert not rows["DESCENT"].roller_checked
+
+
+def test_two_courses_start_with_the_first_ones_reachable_yaw():
+    config = preset("I", 1, "pid")
+    config.scenario.courses = ["T1", "T2"]
+    plan = sn.plan_scenario(_cell(config), config)
+    assert [p.name for p in plan.paths] == ["T36", "T30"]
+    z = plan.X_WC0.rotation().matrix()[:, 2]
+    n0 = plan.paths[0].at(0.0)[1]
+    np.testing.assert_allclose(z, -n0, atol=1e-9)  # the tool along the first course's normal
+
+
+def test_a_parts_plan_follows_its_tool_paths_and_its_file(tmp_path):
+    import os
+
+    stl = shapes.curved_sheet(tmp_path / "p.stl", amplitude=0.0, size=(0.08, 0.05))
+    part = with_values(preset("part"), {"cell.part.stl": str(stl)})
+    wide = with_values(part, {"scenario.toolpaths.spacing": 0.02})
+    n_default = len(sn.part_plan(part)[1].courses)
+    assert len(sn.part_plan(wide)[1].courses) < n_default
+    blade = with_values(preset("II"), {"scenario.toolpaths.spacing": 0.02})
+    assert len(sn.part_plan(blade)[1].courses) == 41  # the paper's plan, whatever is set
+    shapes.curved_sheet(stl, amplitude=0.0, size=(0.08, 0.12))  # the file changes
+    st = os.stat(stl)
+    os.utime(stl, (st.st_atime + 10, st.st_mtime + 10))
+    assert len(sn.part_plan(part)[1].courses) > n_default  # planned again, not remembered
+
+
+def test_courses_out_of_reach_at_a_fixed_placement():
+    stl_config = preset("part")
+    from afp_drake import PROJECT_ROOT
+
+    config = with_values(
+        stl_config,
+        {
+            "cell.part.stl": str(PROJECT_ROOT / "data" / "blade_section.stl"),
+            "cell.part.placement.auto": False,
+            "cell.part.placement.p_WP": [0.9, 0.0, 0.18],
+            "scenario.courses": ["T20"],
+        },
+    )
+    problems = sn.unreachable_courses(config)  # on the arm and head alone, its own paths
+    assert [p.course for p in problems] == ["T20"] and problems[0].reason.startswith("out of reach")
