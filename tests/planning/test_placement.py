@@ -355,3 +355,38 @@ def test_the_below_the_mount_message_rounds_to_the_millimetre():
     )
     corner = pl.base_overlap(plate + [0.00012, 0.0, 0.0], RigidTransform([0.1, 0.0, 0.1]))
     assert corner.endswith("e.g. at [0.05, -0.05, 0.1] m")  # to the millimetre
+
+
+def test_the_search_turns_the_part_over_for_its_other_skin_and_names_what_it_cannot_lay(
+    cell, tmp_path
+):
+    part = _plate_part(tmp_path)
+    courses = [
+        _line([-0.03, y, 0.0], [0.03, y, 0.0], f"T0{i}") for i, y in enumerate((-0.02, 0.02), 1)
+    ]
+    underside = [  # the −z skin's courses: their normals down, the part turned over
+        CoursePath(c.points_W, -c.normals_W, c.name) for c in courses
+    ]
+    down = pl.choose_placement(cell, part, underside, finalists=1, upside_down=True)
+    assert down.placement.rpy_WP_deg[0] == 180.0 and down.courses_ok == 2
+    assert 0.0 < down.wall_time_s < 60.0
+    # a strip 0.9 m across its courses: wherever it goes, the far courses are out of reach
+    strip = _plate_part(tmp_path, size=(0.06, 0.9))
+    wide = [
+        _line([-0.02, y, 0.0], [0.02, y, 0.0], f"T{i:02d}")
+        for i, y in enumerate(np.linspace(-0.44, 0.44, 5), 1)
+    ]
+    choice = pl.choose_placement(cell, strip, wide, finalists=1)
+    assert 0 < choice.courses_ok < choice.courses == 5
+    assert len(choice.problems) == 5 - choice.courses_ok
+    assert {p.course for p in choice.problems} <= {"T01", "T02", "T04", "T05"}
+
+
+def test_no_candidate_says_what_to_do(tmp_path, cell):
+    big = _plate_part(tmp_path, size=(0.92, 0.92))
+    with pytest.raises(AfpInputError) as e:
+        pl.choose_placement(cell, big, [_line([-0.4, 0.0, 0.0], [0.4, 0.0, 0.0])])
+    assert str(e.value) == (
+        f"{big.path}: no candidate placement keeps the part above the robot's mounting "
+        "surface and out of its base; place it with --placement X,Y,Z,YAW_DEG"
+    )
