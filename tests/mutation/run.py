@@ -201,6 +201,13 @@ EQUIVALENT_KINDS = (
         lambda minus, plus: 'float("nan")' in minus and 'float("NAN")' in plus,
     ),
     (
+        "figure style",
+        "a figure's drawing style (colour, line width and style, transparency, marker and "
+        "font size, figure size, resolution, legend place) in sim/plots.py: what the "
+        "figure shows is tested (tests/sim/test_plots.py), its look is judged by eye",
+        lambda minus, plus: style_only(minus, plus),
+    ),
+    (
         "floating-point warning state",
         "np.errstate's setting: only whether numpy warns, not the value",
         lambda minus, plus: "np.errstate(" in minus and "np.errstate(" in plus,
@@ -208,9 +215,82 @@ EQUIVALENT_KINDS = (
 )
 
 
-def equivalent_kind(minus: str, plus: str) -> str | None:
-    """The EQUIVALENT_KINDS entry a survivor's diff matches, if any."""
+#: A figure's drawing style, not its data, labels or limits (afp_drake/sim/plots.py): the
+#: keyword arguments and line-format strings a "figure style" mutant may change.
+STYLE_KWARGS = frozenset(
+    "color lw ls alpha ms fontsize figsize dpi zorder ncol loc bbox_to_anchor labelsize "
+    "bbox_inches".split()
+)
+
+
+def _style_spans(line: str) -> list[tuple[int, int, int]]:
+    """(start of `kw=`, start of its value, end of its value) of each STYLE_KWARGS keyword
+    argument in a line of code (the value up to its top-level comma or closing bracket)."""
+    spans = []
+    for m in re.finditer(r"\b(\w+)\s*=(?!=)\s*", line):
+        if m.group(1) not in STYLE_KWARGS:
+            continue
+        depth, k = 0, m.end()
+        while k < len(line):
+            ch = line[k]
+            if ch in "([{":
+                depth += 1
+            elif ch in ")]}":
+                if depth == 0:
+                    break
+                depth -= 1
+            elif ch == "," and depth == 0:
+                break
+            k += 1
+        spans.append((m.start(), m.end(), k))
+    return spans
+
+
+def _one_value(text: str) -> bool:
+    """No comma outside brackets, and the brackets balanced: one argument's value."""
+    depth = 0
+    for ch in text:
+        depth += (ch in "([{") - (ch in ")]}")
+        if depth < 0 or (ch == "," and depth == 0):
+            return False
+    return depth == 0
+
+
+def style_only(minus: str, plus: str) -> bool:
+    """True if the one-line mutant changes only a drawing style: the value of a keyword
+    in STYLE_KWARGS, or drops one, or a line-format string such as "r--" given to plot."""
+    if not minus or " / " in minus or minus == plus:
+        return False
+    for start, v0, v1 in _style_spans(minus):
+        # the keyword dropped, with its comma
+        for a, b in ((start, v1), (start, min(len(minus), v1 + 2))):
+            cut = minus[:a] + minus[b:]
+            if cut == plus or cut.replace(", )", ")") == plus.replace(", )", ")"):
+                return True
+        # or its value changed, the rest of the line the same
+        if minus[:v0] == plus[:v0] and minus[v1:] and plus.endswith(minus[v1:]):
+            if _one_value(plus[v0 : len(plus) - len(minus[v1:])]):
+                return True
+    # a plot's line format ("r--", "g-", "b.", "k:") changed
+    for m in re.finditer(r'"([rgbkcmy]?[-.:]+)"', minus):
+        if ".plot(" in minus and minus[: m.start()] == plus[: m.start()]:
+            rest = minus[m.end() :]
+            if plus.endswith(rest) and re.fullmatch(
+                r'"[^",]*"', plus[m.start() : len(plus) - len(rest)]
+            ):
+                return True
+    return False
+
+
+#: Kinds that hold only in some modules (module path suffix).
+KIND_MODULES = {"figure style": "afp_drake/sim/plots.py"}
+
+
+def equivalent_kind(minus: str, plus: str, module: str = "") -> str | None:
+    """The EQUIVALENT_KINDS entry a survivor's diff matches, if any (in `module`)."""
     for kind, _, matches in EQUIVALENT_KINDS:
+        if kind in KIND_MODULES and not module.endswith(KIND_MODULES[kind]):
+            continue
         if minus and matches(minus, plus):
             return kind
     return None
@@ -258,7 +338,7 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     equivalent = [
         name
         for name, (func, minus, plus) in diffs.items()
-        if (func, minus, plus) in listed or equivalent_kind(minus, plus) is not None
+        if (func, minus, plus) in listed or equivalent_kind(minus, plus, module) is not None
     ]
     return {
         "total": len(codes),

@@ -302,3 +302,41 @@ def test_a_figure_is_saved_and_closed(tmp_path):
     pl.save_figure(fig, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 1000
     assert not plt.fignum_exists(fig.number)
+
+
+def test_every_time_axis_plots_against_the_runs_time_and_says_so(figures):
+    kept = figures()
+    time_axes = {
+        "tracking_xyz.png": [6, 7, 8],  # the bottom row carries the label (shared x)
+        "joints.png": [1],
+        "tool_speed.png": [0],
+        "phi_force.png": [0, 1],
+        "torques.png": [0],
+        "nn.png": [2, 3],
+    }
+    for name, labelled in time_axes.items():
+        fig = kept[name]
+        for k in labelled:
+            assert fig.axes[k].get_xlabel() == "time (s)", (name, k)
+        for ax in fig.axes:
+            for line in ax.get_lines():
+                x = np.asarray(line.get_xdata(), dtype=float)
+                if len(x) > 2:  # a data line, not an axhline's two ends
+                    assert x.min() >= T[0] - 1e-12 and x.max() <= T[-1] + 1e-12, name
+                    assert np.all(np.isin(np.round(x, 9), np.round(T, 9))), name
+    title = "Scenario II, test 3, pid-nn"
+    for name in ("tracking_xyz.png", "phi_force.png", "joints.png"):
+        assert kept[name]._suptitle.get_text() == title, name
+
+
+def test_f_d_is_drawn_as_logged_with_its_unload(figures):
+    log = _log()
+    log["f_d"] = np.linspace(10.0, 1.0, N)[:, None]  # the unload ramp
+    fig = figures(log)["phi_force.png"]
+    np.testing.assert_allclose(_line(fig.axes[1], "f_d").get_ydata(), log["f_d"][:, 0])
+
+
+def test_the_figures_folder_is_made_with_its_parents(monkeypatch, tmp_path):
+    monkeypatch.setattr(pl, "save_figure", lambda fig, path: plt.close(fig))
+    out = pl.run_figures(_log(), _handles(), tmp_path / "a" / "b" / "figures")
+    assert out.is_dir()
