@@ -390,3 +390,27 @@ def test_no_candidate_says_what_to_do(tmp_path, cell):
         f"{big.path}: no candidate placement keeps the part above the robot's mounting "
         "surface and out of its base; place it with --placement X,Y,Z,YAW_DEG"
     )
+
+
+def test_with_one_yaw_the_one_whose_start_is_nearest_the_seed_is_followed(cell):
+    ik = FastIk(cell)
+    seed = np.asarray(Q_SEED_TOOL_DOWN, dtype=float)
+    for path in (HOME, _line([0.3, 0.1, 0.2], [0.38, 0.12, 0.2])):
+        p, n, t = path.at(np.array([0.0]))
+        starts = {}
+        for flip in (False, True):
+            R = pl._tool_rotations(n, t, flip)[0]
+            q, ok = ik.solve_pose(p[0], R, seed)
+            if ok:  # only a yaw reachable at the start counts
+                starts[flip] = np.linalg.norm(q - seed)
+        assert starts
+        nearest = min(starts, key=starts.get)
+        reach = pl.check_course(
+            ik, path, seed, cKDTree(FLOOR), RigidTransform(), lift=0.0, both_yaws=False
+        )
+        assert reach.ok
+        np.testing.assert_allclose(np.linalg.norm(reach.q_start - seed), starts[nearest], rtol=1e-6)
+        ik.plant.SetPositions(ik.context, reach.q_start)
+        R_q = ik.plant.CalcRelativeTransform(ik.context, ik.plant.world_frame(), ik.frame_C)
+        x_feed = R_q.rotation().matrix()[:, 0]
+        assert np.sign(x_feed @ t[0]) == (-1.0 if nearest else 1.0)
