@@ -310,15 +310,19 @@ def test_candidates_of_courses_off_the_parts_origin_and_of_a_long_part(tmp_path)
     assert len(found) < len(pl.YAWS_DEG) * len(pl.DISTANCES_M) * len(pl.HEIGHTS_M)
     assert all(yaw in (90.0, 270.0) for yaw, x in kept if x < 0.33)
     assert any(yaw == 0.0 for yaw, _ in kept)  # along x further out: clear of the base
+    # ±0.23 m along x: at 0.30 m in front it reaches 0.07 m from the axis (inside the
+    # column's 0.1 m), at 0.375 m 0.145 m; across, ±0.02 m: clear everywhere
+    assert len(found) == 36 - 2 * 1 * len(pl.HEIGHTS_M)
 
 
 def test_home_distance_of_courses_off_the_parts_origin():
     off = [_line([0.01, 0.005, 0.002], [0.03, 0.025, 0.004])]  # centre (0.02, 0.015), top 0.004
     placement = PartPlacement([0.33, -0.015, 0.186], [0.0, 0.0, 0.0])
     assert pl._home_distance(placement, off) == pytest.approx(0.0, abs=1e-12)
-    down = PartPlacement([0.37, 0.015, 0.2], [180.0, 0.0, 0.0])  # turned over about x
-    # as placed: centre (0.39, −0.0 …): x 0.37 + 0.02, y 0.015 − 0.015, top 0.2 − 0.002
-    assert pl._home_distance(down, off) == pytest.approx(np.hypot(0.04, 0.008), rel=1e-9)
+    down = PartPlacement([0.37, 0.02, 0.2], [180.0, 0.0, 0.0])  # turned over about x
+    # as placed: x 0.37 + 0.02, y 0.02 − (0.005 … 0.025) centred at 0.005, top 0.2 − 0.002
+    expected = np.linalg.norm([0.39 - 0.35, 0.005, 0.198 - 0.19])
+    assert pl._home_distance(down, off) == pytest.approx(expected, rel=1e-9)
 
 
 def test_tool_rotations_from_normals_and_tangents_of_any_length():
@@ -414,3 +418,12 @@ def test_with_one_yaw_the_one_whose_start_is_nearest_the_seed_is_followed(cell):
         R_q = ik.plant.CalcRelativeTransform(ik.context, ik.plant.world_frame(), ik.frame_C)
         x_feed = R_q.rotation().matrix()[:, 0]
         assert np.sign(x_feed @ t[0]) == (-1.0 if nearest else 1.0)
+
+
+def test_check_courses_samples_every_10_mm_by_default(cell, tmp_path):
+    part = _plate_part(tmp_path)
+    far = _line([0.45, 0.0, 0.19], [1.05, 0.0, 0.19], "T09", n=61)
+    (problem,) = pl.check_courses(cell, [far], part, RigidTransform([0.35, 0.0, 0.09]))
+    m = int(np.ceil(far.length / 0.01))  # intervals of at most 10 mm
+    assert problem.s_m > 0.0
+    assert abs(problem.s_m / (far.length / m) - round(problem.s_m / (far.length / m))) < 1e-9
