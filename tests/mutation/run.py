@@ -296,6 +296,19 @@ def equivalent_kind(minus: str, plus: str, module: str = "") -> str | None:
     return None
 
 
+#: mutmut's exit codes of a mutant run: a test failed (1, 3), the run timed out or crashed
+#: (a signal, or mutmut's own timeout codes): killed. 0: every test passed (survived);
+#: 5 and 33: no test ran the mutated function, 34: skipped, 35: suspicious. Only the
+#: first group counts as killed (before 2026-12-21, "no tests" counted as killed).
+KILLED_CODES = frozenset({1, 3, 24, 36, 152, 255})
+NO_TESTS = frozenset({5, 33})
+
+
+def killed_by(code) -> bool:
+    """Whether a mutant with this exit code was killed (KILLED_CODES, or a signal)."""
+    return code is not None and (code in KILLED_CODES or code < 0)
+
+
 def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     """Mutates one module in a scratch copy; returns counts and survivor names."""
     copy = workdir / _short(module).replace("/", "_")  # cell/config and controllers/config
@@ -332,7 +345,7 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     if not codes or None in codes.values():
         tail = (done.stdout + done.stderr).strip().replace("\r", "\n").splitlines()[-5:]
         raise RuntimeError(f"mutmut did not finish {module}: " + " / ".join(tail))
-    survivors = sorted(k for k, c in codes.items() if c == 0)
+    survivors = sorted(k for k, c in codes.items() if not killed_by(c))
     listed = equivalent_mutants()
     diffs = {name: mutant_diff(copy, name) for name in survivors}
     equivalent = [
@@ -342,7 +355,8 @@ def run_module(module: str, tests: tuple[str, ...], workdir: Path) -> dict:
     ]
     return {
         "total": len(codes),
-        "killed": sum(1 for c in codes.values() if c not in (0, None)),
+        "killed": sum(1 for c in codes.values() if killed_by(c)),
+        "untested": sorted(k for k, c in codes.items() if c in NO_TESTS),
         "survivors": [name for name in survivors if name not in equivalent],
         "equivalent": equivalent,
         "diffs": diffs,
@@ -393,9 +407,12 @@ def main() -> int:
                 f"{len(listed)} equivalent, {r['seconds']:.0f} s",
                 flush=True,
             )
+            if r["untested"]:
+                print(f"    {len(r['untested'])} mutants no test ran (not killed)")
             for name in open_:
                 _, minus, plus = r["diffs"][name]
-                print(f"    survived: {name}\n        - {minus}\n        + {plus}")
+                tag = "untested" if name in r["untested"] else "survived"
+                print(f"    {tag}: {name}\n        - {minus}\n        + {plus}")
     finally:
         if not args.keep:
             shutil.rmtree(workdir, ignore_errors=True)
