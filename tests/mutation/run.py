@@ -117,6 +117,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/cell/disturbances.py": ("tests/cell/test_disturbances.py",),
     "afp_drake/cell/compaction.py": (
         "tests/cell/test_compaction_pieces.py",
+        "tests/cell/test_compaction_probe.py",
         "tests/cell/test_compaction.py",
     ),
     "afp_drake/cell/ft_kernel.py": ("tests/cell/test_ft_kernel.py",),
