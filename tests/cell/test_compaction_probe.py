@@ -5,18 +5,9 @@ surfaces of several contacts joined, other contacts left out, zeros out of conta
 
 import numpy as np
 import pytest
-from pydrake.geometry import (
-    AddCompliantHydroelasticProperties,
-    AddRigidHydroelasticProperties,
-    Box,
-    ProximityProperties,
-    Sphere,
-)
-from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ContactModel
-from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from sphere_scene import R, add_sphere_and_plates
 
 from afp_drake.cell.compaction import (
     CompactionProbe,
@@ -27,7 +18,6 @@ from afp_drake.cell.compaction import (
 )
 from afp_drake.errors import AfpInputError
 
-R = 0.025
 #: A task frame whose rows differ from its columns: y_T (the second column) is −x_W.
 R_WT = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 NORMAL = np.array([0.0, 0.0, 1.0])
@@ -36,24 +26,7 @@ P_WC = np.array([0.001, 0.002, -0.024])
 
 def _probe(plates, part="plates", band_width=0.010, bins=12):
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    plant.set_contact_model(ContactModel.kHydroelasticWithFallback)
-    soft = ProximityProperties()
-    AddCompliantHydroelasticProperties(
-        resolution_hint=0.004, hydroelastic_modulus=2e6, properties=soft
-    )
-    ball = plant.AddRigidBody("roller", SpatialInertia.SolidSphereWithMass(1.0, R))
-    roller = [plant.RegisterCollisionGeometry(ball, RigidTransform(), Sphere(R), "r", soft)]
-    ids, bodies = [], []
-    for i, (centre, size) in enumerate(plates):
-        rigid = ProximityProperties()
-        AddRigidHydroelasticProperties(properties=rigid)
-        body = plant.AddRigidBody(f"plate{i}", SpatialInertia.SolidBoxWithMass(1.0, *size))
-        ids.append(
-            plant.RegisterCollisionGeometry(body, RigidTransform(), Box(*size), f"p{i}", rigid)
-        )
-        bodies.append((body, centre))
-    plant.Finalize()
+    plant, roller, ids, place = add_sphere_and_plates(builder, plates)
     sets = {"plates": ids, "first": ids[:1], "second": ids[1:2], "none": []}
     probe = builder.AddSystem(CompactionProbe(plant, roller, sets[part], band_width, bins))
     builder.Connect(plant.get_contact_results_output_port(), probe.GetInputPort("contact_results"))
@@ -63,9 +36,7 @@ def _probe(plates, part="plates", band_width=0.010, bins=12):
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyContextFromRoot(context)
-    plant.SetFreeBodyPose(pc, ball, RigidTransform())
-    for body, centre in bodies:
-        plant.SetFreeBodyPose(pc, body, RigidTransform(centre))
+    place(pc)
     results = plant.get_contact_results_output_port().Eval(pc)
     out = probe.GetOutputPort("profile").Eval(probe.GetMyContextFromRoot(context))
     return np.asarray(out), results, set(int(g.get_value()) for g in ids), probe

@@ -6,22 +6,12 @@ body Drake names first."""
 
 import numpy as np
 import pytest
-from pydrake.geometry import (
-    AddCompliantHydroelasticProperties,
-    AddRigidHydroelasticProperties,
-    Box,
-    ProximityProperties,
-    Sphere,
-)
-from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ContactModel
-from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from sphere_scene import R, add_sphere_and_plates
 
 from afp_drake.cell.contact_patch import ContactPatch
 
-R = 0.025
 DEPTH = 1e-3
 P_WC = np.array([0.3, -0.2, 0.7])  # where the contact frame is said to be
 
@@ -30,29 +20,8 @@ def _cell(plates, roller_set="roller", part_set="plates", normal=(0.0, 0.0, 1.0)
     """A sphere roller at the origin and rigid boxes at `plates` (centre, size) poses;
     the patch over the given geometry sets ("roller", "plates", "first", "" …)."""
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    plant.set_contact_model(ContactModel.kHydroelasticWithFallback)
-    soft = ProximityProperties()
-    AddCompliantHydroelasticProperties(
-        resolution_hint=0.004, hydroelastic_modulus=2e6, properties=soft
-    )
-    roller = plant.AddRigidBody("roller", SpatialInertia.SolidSphereWithMass(1.0, R))
-    ids = {
-        "roller": [
-            plant.RegisterCollisionGeometry(roller, RigidTransform(), Sphere(R), "roller", soft)
-        ]
-    }
-    ids["plates"] = []
-    bodies = []
-    for i, (_, size, *_) in enumerate(plates):
-        rigid = ProximityProperties()
-        AddRigidHydroelasticProperties(properties=rigid)
-        body = plant.AddRigidBody(f"plate{i}", SpatialInertia.SolidBoxWithMass(1.0, *size))
-        ids["plates"].append(
-            plant.RegisterCollisionGeometry(body, RigidTransform(), Box(*size), f"p{i}", rigid)
-        )
-        bodies.append(body)
-    plant.Finalize()
+    plant, roller_ids, plate_ids, place = add_sphere_and_plates(builder, plates)
+    ids = {"roller": roller_ids, "plates": plate_ids}
     ids["first"] = ids["plates"][:1]
     ids["second"] = ids["plates"][1:2]
     ids[""] = []
@@ -70,10 +39,7 @@ def _cell(plates, roller_set="roller", part_set="plates", normal=(0.0, 0.0, 1.0)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyContextFromRoot(context)
-    plant.SetFreeBodyPose(pc, roller, RigidTransform())
-    for body, plate in zip(bodies, plates, strict=True):
-        yaw = plate[2] if len(plate) > 2 else 0.0
-        plant.SetFreeBodyPose(pc, body, RigidTransform(RollPitchYaw(0.0, 0.0, yaw), plate[0]))
+    place(pc)
     results = plant.get_contact_results_output_port().Eval(pc)
     pcx = patch.GetMyContextFromRoot(context)
 

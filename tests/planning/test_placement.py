@@ -287,20 +287,14 @@ def test_candidates_of_courses_off_the_parts_origin_and_of_a_long_part(tmp_path)
         _line([0.01, 0.015, 0.0], [0.03, 0.015, 0.0]),
     ]
     pts = np.concatenate([c.points_W for c in off])
-    for c in pl.candidate_placements(part, off):
-        X = c.X_WP()
-        placed = pts @ X.rotation().matrix().T + X.translation()
-        lo, hi = placed.min(axis=0), placed.max(axis=0)
-        assert any(abs((lo[0] + hi[0]) / 2 - d) < 1e-6 for d in pl.DISTANCES_M)
-        assert abs((lo[1] + hi[1]) / 2) < 1e-6
-        assert any(abs(hi[2] - h) < 1e-6 for h in pl.HEIGHTS_M)
-    for c in pl.candidate_placements(part, off, upside_down=True):
-        X = c.X_WP()
-        placed = pts @ X.rotation().matrix().T + X.translation()
-        lo, hi = placed.min(axis=0), placed.max(axis=0)
-        assert any(abs((lo[0] + hi[0]) / 2 - d) < 1e-6 for d in pl.DISTANCES_M)
-        assert abs((lo[1] + hi[1]) / 2) < 1e-6
-        assert any(abs(hi[2] - h) < 1e-6 for h in pl.HEIGHTS_M)
+    for upside_down in (False, True):
+        for c in pl.candidate_placements(part, off, upside_down=upside_down):
+            X = c.X_WP()
+            placed = pts @ X.rotation().matrix().T + X.translation()
+            lo, hi = placed.min(axis=0), placed.max(axis=0)
+            assert any(abs((lo[0] + hi[0]) / 2 - d) < 1e-6 for d in pl.DISTANCES_M)
+            assert abs((lo[1] + hi[1]) / 2) < 1e-6
+            assert any(abs(hi[2] - h) < 1e-6 for h in pl.HEIGHTS_M)
     # a long part: along x_W (yaw 0, 180) it reaches into the base column at the nearest
     # distance; across (yaw 90, 270) it does not
     long = _plate_part(tmp_path, size=(0.46, 0.04))

@@ -18,16 +18,6 @@ from afp_drake.sim.presets import preset
 from afp_drake.sim.resolve import load_config, resolve_config
 
 
-@pytest.fixture
-def write(tmp_path):
-    def _write(name, text):
-        path = tmp_path / name
-        path.write_text(text)
-        return path
-
-    return _write
-
-
 def test_a_file_with_only_a_test_runs_that_test(write):
     r = resolve_config(config_file=write("t3.yaml", "scenario: {test: 3}\n"))
     assert (r.scenario, r.test) == ("II", 3)

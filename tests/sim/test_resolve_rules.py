@@ -11,16 +11,6 @@ from afp_drake.sim.config import SimulationConfig
 from afp_drake.sim.presets import preset
 
 
-@pytest.fixture
-def write(tmp_path):
-    def _write(name, text):
-        path = tmp_path / name
-        path.write_text(text)
-        return path
-
-    return _write
-
-
 def test_labels_name_the_preset():
     assert rs.preset_label("II", 2, "pid") == "Scenario II Test 2 (1 N perturbation), pid"
     assert rs.preset_label("II", 3, "pid-nn") == "Scenario II Test 3 (5 N perturbation), pid-nn"
