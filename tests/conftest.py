@@ -120,3 +120,15 @@ def sphere_stl(stl_dir):
 @pytest.fixture(scope="session")
 def plate_stl(stl_dir):
     return save(plate(PLATE_X, PLATE_Y), stl_dir / "plate.stl")
+
+
+@pytest.fixture
+def write(tmp_path):
+    """write(name, text): a file of that text in the test's folder; its path."""
+
+    def _write(name, text):
+        path = tmp_path / name
+        path.write_text(text)
+        return path
+
+    return _write
