@@ -13,6 +13,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
@@ -221,11 +223,13 @@ class DlsIk:
 
 
 def _rotation_vector(R: np.ndarray) -> np.ndarray:
-    """The axis × angle of a rotation matrix (the log map), robust near 0."""
-    c = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0), 1.0)
-    angle = np.arccos(c)
+    """The axis × angle of a rotation matrix (the log map), robust near 0: the angle is
+    atan2(sin, cos), sin from the skew part (an arccos of the trace alone reads every
+    angle under about 1e-8 rad as 0)."""
+    c = (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0
     w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
     s = float(np.sqrt(w @ w))
+    angle = math.atan2(s, c)
     if s < 1e-12:
         if c > 0:
             return w

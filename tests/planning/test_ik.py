@@ -160,6 +160,16 @@ def test_rotation_vector_is_the_log_map(seed):
     assert_allclose(ikm._rotation_vector(R), rv, atol=1e-9)
 
 
+@pytest.mark.parametrize("angle", [3e-10, 5e-9, 2e-8, 1e-7, 1e-6, 1e-4])
+def test_rotation_vector_keeps_small_angles(angle):
+    """Angles at and under the IK's finest tolerance keep their size: the trace alone (an
+    arccos) reads any under about 1e-8 rad as no rotation, and a solve asked for 1e-9 rad
+    then stops 1e-8 rad off."""
+    axis = np.array([0.36, -0.48, 0.8])
+    R = Rotation.from_rotvec(angle * axis).as_matrix()
+    assert_allclose(ikm._rotation_vector(R), angle * axis, rtol=1e-6, atol=1e-16)
+
+
 def test_rotation_vector_near_zero_and_at_a_half_turn():
     assert_allclose(ikm._rotation_vector(np.eye(3)), 0.0)
     small = Rotation.from_rotvec([1e-13, -2e-13, 0.0]).as_matrix()
