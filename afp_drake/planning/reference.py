@@ -60,8 +60,9 @@ def quintic(tau: np.ndarray | float):
 
 
 class CoursePath:
-    """A course as a continuous curve on the surface: cubic splines of position and
-    normal over arc length (from the planner's resampled points), in world.
+    """A course as a continuous curve on the surface: natural cubic splines (straight
+    at their ends) of position and normal over arc length (from the planner's resampled
+    points), in world.
 
     Args:
         points_W (N×3), normals_W (N×3, out of the part): the course in world.
@@ -222,14 +223,26 @@ class CourseSegment(Segment):
     depth: float = 0.0
 
     @staticmethod
+    def ramp_for(length: float, feed_rate: float, ramp: float) -> float:
+        """The ramp a course of `length` takes: `ramp`, or L/v on a course shorter than
+        v·ramp (the two ramps then meet at mid-course, where the tool just reaches the
+        feed rate; a longer ramp would make s(t) jump back there)."""
+        return min(ramp, length / feed_rate)
+
+    @staticmethod
     def duration_for(length: float, feed_rate: float, ramp: float) -> float:
         # Each ramp covers v·ramp/2 in `ramp` seconds: total = L/v + ramp.
-        return length / feed_rate + ramp
+        return length / feed_rate + CourseSegment.ramp_for(length, feed_rate, ramp)
+
+    @property
+    def feed_ramp(self) -> float:
+        """The ramp this course takes (s), `ramp_for` its length."""
+        return self.ramp_for(self.path.length, self.feed_rate, self.ramp)
 
     def arc_length(self, t: np.ndarray | float):
         """s(t) and ṡ(t): smooth-step velocity ramps at both ends, constant in between."""
-        v, T, tr = self.feed_rate, self.duration, self.ramp
-        tau = np.asarray(t, dtype=float) - self.t0
+        v, T, tr = self.feed_rate, self.duration, self.feed_ramp
+        tau = np.asarray(t) - self.t0
 
         def ramp_dist(x):  # ∫₀ˣ v·smoothstep(u/tr) du
             u = np.clip(x / tr, 0.0, 1.0)
@@ -238,10 +251,9 @@ class CourseSegment(Segment):
         s = np.where(
             tau <= T / 2, ramp_dist(tau), self.path.length - ramp_dist(np.maximum(T - tau, 0.0))
         )
-        u_in = np.clip(tau / tr, 0, 1)
-        u_out = np.clip((T - tau) / tr, 0, 1)
-        sdot = v * np.minimum(quintic(u_in)[0], quintic(u_out)[0])
-        return np.clip(s, 0.0, self.path.length), sdot
+        # (before the start and after the end: 0 and L, at rest; quintic holds its ends)
+        sdot = v * np.minimum(quintic(tau / tr)[0], quintic((T - tau) / tr)[0])
+        return s, sdot
 
     def pose(self, t: float) -> RigidTransform:
         s, _ = self.arc_length(t)
@@ -258,12 +270,10 @@ class CourseSegment(Segment):
         return tan * float(sdot)
 
     def sample(self, times: np.ndarray):
-        s, _ = self.arc_length(np.asarray(times, dtype=float))
-        p, n, tan = self.path.at(np.atleast_1d(s))
+        s, _ = self.arc_length(times)
+        p, n, tan = self.path.at(np.atleast_1d(s))  # tan: unit, perpendicular to n
         z = -n
         x = -tan if self.flip_yaw else tan
-        x = x - np.sum(x * z, axis=1, keepdims=True) * z
-        x /= np.linalg.norm(x, axis=1, keepdims=True)
         y = np.cross(z, x)
         R = np.stack([x, y, z], axis=2)  # columns x, y, z
         return p - self.depth * n, R, p

@@ -52,7 +52,8 @@ class TrajectoryConfig:
     #: s, smooth ramp from rest to the feed rate and back (2 s: the first and last 10 mm of a
     #: course at 0.01 m/s). A gentle start matters: the roller lands while the reference
     #: already feeds, and a 0.3 s ramp left Scenario I T1 at 0.54 mm / 5.3 % (2 s: 0.42 mm /
-    #: 4.7 %).
+    #: 4.7 %). A course shorter than feed_rate × feed_ramp ramps over L / feed_rate
+    #: instead: its two ramps meet at mid-course (`CourseSegment.ramp_for`).
     feed_ramp: float = 2.0
     standoff: float = 0.02  # m above the surface before descent / after retract
     transfer_clearance: float = 0.05  # m above the surface while moving between courses
@@ -301,7 +302,7 @@ def _knot_times(seg: Segment, config: TrajectoryConfig) -> np.ndarray:
     if isinstance(seg, CourseSegment):
         # Denser knots inside the feed ramps, where ṡ changes fast.
         # (every 0.1 s: the spline's velocity must follow ṡ there, not only its position).
-        r = min(seg.ramp, seg.duration / 2)
+        r = seg.feed_ramp  # at most half the course's duration
         k = max(5, int(np.ceil(r / 0.1)) + 1)
         extra = np.concatenate([seg.t0 + np.linspace(0, r, k), seg.t1 - np.linspace(0, r, k)])
         times = np.unique(np.concatenate([times, extra]))
