@@ -16,6 +16,7 @@ from afp_drake.cell.ft_sensor import (
     ForceTorqueSensor,
     FtSensorConfig,
     _cross,
+    add_ft_sensor,
     connect_ft_sensor,
 )
 from afp_drake.cell.plant import add_afp_cell
@@ -25,15 +26,19 @@ from afp_drake.errors import AfpInputError
 Q_TILTED = np.array([0.3, 0.6, -1.1, 0.4, 0.9, -0.5])
 
 
-def _held(F_W: np.ndarray, tare=None):
-    """(sensor, its context, X_WS, p_WC) after 50 ms at rest under F_W applied at C."""
+def _held(F_W: np.ndarray, tare=None, config: FtSensorConfig | None = None):
+    """(sensor, its context, X_WS, p_WC) after 50 ms at rest under F_W applied at C; with a
+    `config`, the sensor as the cell adds it (`add_ft_sensor`)."""
     builder = DiagramBuilder()
     cell = add_afp_cell(builder, CellConfig())
     plant = cell.plant
-    sensor = builder.AddSystem(
-        ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm, tare=tare)
-    )
-    connect_ft_sensor(builder, plant, sensor)
+    if config is None:
+        sensor = builder.AddSystem(
+            ForceTorqueSensor(plant, cell.ft_weld, cell.tool_mass, cell.p_SToolcm, tare=tare)
+        )
+        connect_ft_sensor(builder, plant, sensor)
+    else:
+        sensor = add_ft_sensor(builder, cell, config, tare=tare)
     builder.ExportInput(plant.get_actuation_input_port(), "tau")
     builder.ExportInput(plant.get_applied_spatial_force_input_port(), "f_ext")
     diagram = builder.Build()
@@ -186,3 +191,36 @@ def test_inertia_compensation_without_the_tools_inertia_is_one_clear_error():
             cell.p_SToolcm,
             FtSensorConfig(inertia_compensation=True),
         )
+
+
+def test_the_bias_is_its_offset_plus_its_drift_times_the_time():
+    assert_allclose(FtSensorConfig().bias_at(3.0), np.zeros(3), atol=0)
+    assert_allclose(FtSensorConfig(bias_force=[1.0, 2.0, -3.0]).bias_at(5.0), [1.0, 2.0, -3.0])
+    assert_allclose(FtSensorConfig(bias_drift=[1.0, 2.0, -3.0]).bias_at(0.5), [0.5, 1.0, -1.5])
+    both = FtSensorConfig(bias_force=[0.5, -0.2, 1.0], bias_drift=[0.0, 2.0, -4.0])
+    assert_allclose(both.bias_at(0.25), [0.5, 0.3, 0.0], atol=1e-15)
+    assert_allclose(both.bias_at(0.0), [0.5, -0.2, 1.0], atol=0)
+
+
+def test_a_biased_sensor_reads_its_bias_at_rest_and_its_ideal_wrench_does_not():
+    """In free air at rest the reading is the bias at the reading's time, on the force only;
+    the ideal (compensated, unprocessed) wrench stays zero. The sensor as the cell adds it:
+    named "ft_sensor", carrying the cell's tool."""
+    config = FtSensorConfig(bias_force=[0.5, -0.2, 1.0], bias_drift=[0.0, 1.0, -0.8])
+    sensor, sc, _, _ = _held(np.zeros(3), config=config)
+    assert sensor.get_name() == "ft_sensor"
+    t = sc.get_time()
+    assert t == pytest.approx(0.05)
+    wrench = sensor.GetOutputPort("wrench_S").Eval(sc)
+    assert_allclose(wrench[:3], config.bias_at(t), atol=2e-3)
+    assert_allclose(wrench[3:], np.zeros(3), atol=2e-3)
+    assert np.abs(config.bias_at(t) - config.bias_at(0.0)).max() > 0.04  # it drifted
+    assert_allclose(sensor.ideal_wrench_S(sc), np.zeros(6), atol=2e-3)
+
+
+@pytest.mark.parametrize("F_W", [[3.0, -2.0, 5.0]])
+def test_the_ideal_wrench_is_the_reading_of_an_unprocessed_sensor(F_W):
+    sensor, sc, _, _ = _held(np.asarray(F_W), config=FtSensorConfig())
+    reading = sensor.GetOutputPort("wrench_S").Eval(sc)
+    assert np.linalg.norm(reading[:3]) == pytest.approx(np.linalg.norm(F_W), rel=1e-3)
+    assert_allclose(sensor.ideal_wrench_S(sc), reading, atol=1e-12)

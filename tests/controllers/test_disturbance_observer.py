@@ -7,6 +7,7 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
@@ -153,3 +154,39 @@ def test_bad_arguments_are_named(kwargs, message):
     S = model.GetJointByName(FT_WELD_JOINT).frame_on_child()
     with pytest.raises(AfpInputError, match="^DisturbanceObserver: " + message):
         DisturbanceObserver(model, S, **kwargs)
+
+
+def test_one_steps_residual_is_the_torque_that_explains_the_step():
+    """From a moving state (q, v_prev), under a drive torque and a wrench at S, the step to
+    the v_k that M (v_k − v_prev)/t_s + C v_prev = τ + τ_g + J_Sᵀ[M_S; F] + τ_d − D v_k
+    gives implies exactly τ_d: the model's M, C, τ_g and Jacobian taken from Drake one
+    by one, the wrench [F; M about S] onto the Jacobian's [ω; v] rows."""
+    model = nominal_model_plant(CellConfig())
+    S = model.GetJointByName(FT_WELD_JOINT).frame_on_child()
+    observer = DisturbanceObserver(model, S, BANDWIDTH, T_S)
+    rng = np.random.default_rng(3)
+    q, v_prev = np.asarray(Q0), rng.uniform(-0.5, 0.5, 6)
+    tau, tau_d = rng.uniform(-10, 10, 6), np.array([1.5, -2.0, 0.7, 0.3, -0.4, 0.25])
+    wrench_W = np.array([3.0, -2.0, 8.0, 0.2, -0.1, 0.05])  # F (N), M about S (N·m), in W
+    context = model.CreateDefaultContext()
+    model.SetPositions(context, q)
+    model.SetVelocities(context, v_prev)
+    M = model.CalcMassMatrix(context)
+    Cv = model.CalcBiasTerm(context)
+    tau_g = model.CalcGravityGeneralizedForces(context)
+    J = model.CalcJacobianSpatialVelocity(
+        context, JacobianWrtVariable.kV, S, np.zeros(3), model.world_frame(), model.world_frame()
+    )
+    tau_ext = J[3:].T @ wrench_W[:3] + J[:3].T @ wrench_W[3:]
+    D = np.diag([model.GetJointByName(f"joint{i}").default_damping() for i in range(1, 7)])
+    assert np.diag(D).min() > 1.0
+    # the implicit step in v_k (the damping acts on v_k)
+    v = np.linalg.solve(M / T_S + D, M @ v_prev / T_S - Cv + tau_g + tau + tau_ext + tau_d)
+    np.testing.assert_allclose(
+        observer.residual(q, v_prev, v, tau, wrench_W), tau_d, rtol=1e-7, atol=1e-7
+    )
+    # at rest under gravity compensation alone: nothing to explain
+    model.SetVelocities(context, np.zeros(6))
+    np.testing.assert_allclose(
+        observer.residual(q, np.zeros(6), np.zeros(6), -tau_g, np.zeros(6)), 0.0, atol=1e-9
+    )

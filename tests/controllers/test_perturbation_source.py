@@ -115,3 +115,29 @@ def test_scale_input_multiplies_the_force_within_0_and_1():
     for scale, expected in ((0.25, 0.25), (-1.0, 0.0), (3.0, 1.0)):
         dut.GetInputPort("scale").FixValue(context, [scale])
         np.testing.assert_allclose(dut.GetOutputPort("f_pert_W").Eval(context), expected * full)
+
+
+@pytest.mark.parametrize("form", ["one_minus_sin", "sin"])
+def test_the_series_after_a_run_is_the_output_at_each_time(form):
+    """force_W_series gives, row by row, what f_pert_W gives with the same time and inputs:
+    zero before t_on and where disabled (enabled ≤ 0.5), the scale clipped to [0, 1]."""
+    dut = PerturbationSource(
+        3.0, t_on=0.7, form=form, omega=1.3, body_index=1, direction_W=[0.0, 1.0, -2.0]
+    )
+    assert dut.form == form
+    context = dut.CreateDefaultContext()
+    t = np.array([0.0, 0.5, 0.7, 0.9, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0])
+    enabled = np.array([1.0, 1.0, 1.0, 0.5, 0.51, 1.0, 0.0, 1.0, 1.0, 1.0])
+    scale = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.3, 1.0, -0.2, 1.7, 0.0])
+    series = dut.force_W_series(context, t, enabled, scale)
+    assert series.shape == (10, 3)
+    for k in range(len(t)):
+        context.SetTime(t[k])
+        dut.GetInputPort("enabled").FixValue(context, [enabled[k]])
+        dut.GetInputPort("scale").FixValue(context, [scale[k]])
+        assert_allclose(series[k], dut.GetOutputPort("f_pert_W").Eval(context), atol=1e-15)
+    wave = np.sin(1.3 * 2.0)
+    f = 3.0 * (1.0 - wave) if form == "one_minus_sin" else 3.0 * wave
+    assert_allclose(series[5], 0.3 * f * np.array([0.0, 1.0, -2.0]), rtol=1e-14)
+    assert_allclose(series[[0, 1, 3, 6, 9]], 0.0, atol=0)  # before t_on, disabled, scale 0
+    assert np.abs(series[[2, 4, 8]]).max() > 0
