@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from afp_drake.paths.blade import BladeParams, make_blade_mesh, stl_header
-from afp_drake.paths.mesh_io import write_binary_stl
+from afp_drake.paths.blade import BladeParams, write_blade_stl
 
 
 def register_cli(subparsers: argparse._SubParsersAction) -> None:
@@ -53,7 +52,6 @@ def _run_cli(args: argparse.Namespace) -> int:
         points_per_section=args.points_per_section,
         n_sections=args.sections,
     )
-    mesh = make_blade_mesh(params)
-    write_binary_stl(args.out, mesh.vertices, mesh.faces, header=stl_header(params))
+    mesh = write_blade_stl(args.out, params)
     print(f"wrote {args.out} ({len(mesh.faces)} triangles)")
     return 0

@@ -215,8 +215,9 @@ def stl_header(params: BladeParams) -> str:
     )
 
 
-def write_blade_stl(path: str | Path, params: BladeParams | None = None) -> Path:
-    """Writes the blade as binary STL in metres; returns the path."""
+def write_blade_stl(path: str | Path, params: BladeParams | None = None) -> trimesh.Trimesh:
+    """Writes the blade as binary STL in metres (`afp-drake blade`); returns its mesh."""
     params = params or BladeParams()
     mesh = make_blade_mesh(params)
-    return write_binary_stl(path, mesh.vertices, mesh.faces, header=stl_header(params))
+    write_binary_stl(path, mesh.vertices, mesh.faces, header=stl_header(params))
+    return mesh

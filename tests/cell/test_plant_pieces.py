@@ -113,6 +113,11 @@ def test_the_tool_model_is_what_the_ft_weld_carries():
     assert mass == pytest.approx(TOOL_MASS, rel=1e-12)
     assert_allclose(p, P_S_TOOLCM, atol=1e-15)
     assert cell.model_plant is None  # the plant is the controller's model
+    # what a weld carries is weighed as it is: with a 0.5 kg payload on the head
+    payload = PayloadConfig(mass=0.5, p_HPcm=[0.0, 0.02, 0.06])
+    mass, p = tool_mass_properties(_cell(payload=payload).plant)
+    assert mass == pytest.approx(TOOL_MASS + 0.5, rel=1e-12)
+    assert_allclose(p, (TOOL_MASS * P_S_TOOLCM + 0.5 * np.array([0.0, 0.02, 0.06])) / mass)
 
 
 def test_a_payload_rides_on_the_head_but_not_in_the_tool_model():
@@ -185,6 +190,10 @@ def test_an_identified_tool_replaces_the_nominal_one_as_a_point_mass_in_s():
     ],
 )
 def test_an_identified_tool_no_heavier_than_nominal_keeps_the_nominal_model(tool_mass, kept):
+    """Up to MIN_EXTRA_MASS (kg) over the nominal tool adds nothing; from it on, a load."""
+    ident = IdentifiedCell(tool_mass=MIN_EXTRA_MASS, p_SToolcm=[0.0, 0.0, 0.05])
+    dm, _ = identified_extra_load(CellConfig(identified=ident), 0.0, np.zeros(3))
+    assert dm == MIN_EXTRA_MASS
     ident = IdentifiedCell(tool_mass=tool_mass, p_SToolcm=[0.0, 0.0, 0.05] if tool_mass else [])
     extra = identified_extra_load(CellConfig(identified=ident), TOOL_MASS, P_S_TOOLCM)
     assert (extra is not None) is kept
@@ -239,6 +248,7 @@ def test_the_roller_is_a_compliant_cylinder_across_the_feed_with_its_contact_fra
     assert standalone.GetProperty("hydroelastic", "hydroelastic_modulus") == 3e6
     (visual,) = plant.GetVisualGeometriesForBody(plant.GetBodyByName("roller"))
     assert isinstance(inspector.GetShape(visual), Cylinder)
+    assert inspector.GetName(visual) == "afp_head::roller_visual"
     # C on the roller's lowest line: one radius beyond its centre along the tool axis
     context = plant.CreateDefaultContext()
     X_HC = plant.CalcRelativeTransform(
@@ -310,6 +320,18 @@ def test_the_part_given_is_the_part_the_plant_holds(plate_stl):
     mesh = load_part_mesh(plate_stl, units="m")
     cell = add_afp_cell(DiagramBuilder(), CellConfig(part=PartConfig(stl="")), part_mesh=mesh)
     assert cell.part_mesh is mesh and cell.part is not None
+    config = CellConfig()
+    assert add_afp_cell(DiagramBuilder(), config).config is config
+
+
+def test_the_part_is_loaded_in_the_units_its_config_names(tmp_path):
+    """A 15 × 15 × 2 plate said to be in mm is 15 mm across (read as metres, the default
+    guess for so small a number, it would be 15 m)."""
+    plate = trimesh.creation.box((15.0, 15.0, 2.0))
+    path = tmp_path / "small.stl"
+    plate.export(path)
+    cell = _cell(with_head=False, part=PartConfig(stl=str(path), units="mm"))
+    assert_allclose(cell.part_mesh.mesh.extents, [0.015, 0.015, 0.002], rtol=1e-9)
     assert add_afp_cell(DiagramBuilder(), CellConfig()).part is None  # no STL, no part
 
 

@@ -12,6 +12,7 @@ from afp_drake.controllers.config import (
     ForcePiConfig,
     NnConfig,
     PidConfig,
+    uses_nn,
 )
 from afp_drake.errors import AfpInputError
 
@@ -242,3 +243,13 @@ def test_the_blocks_are_checked_within_the_controller_with_their_names():
 def test_small_positive_values_are_accepted():
     c(observer_bandwidth=0.5, f_d=0.5, unload_force=0.5).validate()
     ForcePiConfig(integral_limit=0.5).validate()
+
+
+def test_which_presets_have_the_nn_compensators():
+    assert {c: uses_nn(c) for c in CONTROLLERS} == {
+        "pid": False,
+        "pid-nn": True,
+        "pid-tuned": False,
+        "pid-tuned-nn": True,
+        "pid-nn-lyapunov": True,
+    }

@@ -38,7 +38,11 @@ BAR = 0.90
 #: Modules of compiled kernels (numba's @njit): mutmut leaves decorated functions alone,
 #: so their scratch copy has the decorator taken off and the functions are mutated and
 #: tested as plain Python (the tests compare them with the numpy references).
-COMPILED = ("afp_drake/controllers/kernels.py", "afp_drake/cell/ft_kernel.py")
+COMPILED = (
+    "afp_drake/controllers/kernels.py",
+    "afp_drake/cell/ft_kernel.py",
+    "afp_drake/planning/task_frame.py",
+)
 
 #: module → the test files that specify it.
 KERNELS = "tests/controllers/test_kernels.py"  # each compiled path against its reference

@@ -117,6 +117,22 @@ def test_sampled_signal_source_holds_each_sample():
         tf.SampledSignalSource(np.array([]), np.zeros((2, 0)))
 
 
+def test_the_task_frame_source_holds_the_sampled_reference():
+    """The source of a reference gives its samples, held between them and after its end,
+    sampled at the dt asked for."""
+    ref = _reference()
+    source, times, values = tf.desired_task_frame_source(ref, dt=2e-3)
+    t_ref, v_ref = tf.sample_reference(ref, 2e-3)
+    assert_allclose(times, t_ref, atol=0)
+    assert_allclose(values, v_ref, atol=0)
+    assert_allclose(np.diff(times), 2e-3, atol=1e-15) and times[-1] == pytest.approx(0.04)
+    context = source.CreateDefaultContext()
+    for t, k in ((0.0, 0), (0.0131, 6), (0.025, 12), (0.5, len(times) - 1)):
+        context.SetTime(t)
+        assert_allclose(source.get_output_port().Eval(context), values[:, k], atol=0)
+    assert len(tf.desired_task_frame_source(ref)[1]) == 41  # 1 ms by default
+
+
 def test_phase_masks():
     phase = np.array([Phase.HOLD, Phase.COURSE, Phase.LAND, Phase.TOUCHDOWN, Phase.UNLOAD], float)
     phase += np.array([0.0, 0.2, -0.2, 0.1, 0.0])  # rounded
