@@ -175,16 +175,12 @@ class _Reading:
     """The F/T reading as commissioning corrects it: the identified offsets and the
     identified tool load beyond the nominal taken off."""
 
-    def __init__(self, rig, identified: IdentifiedCell, nominal_mass, nominal_com):
+    def __init__(self, rig, identified: IdentifiedCell, nominal_mass: float):
         self.rig = rig
         self.identified = identified
-        dm = identified.tool_mass - nominal_mass if identified.has_tool() else 0.0
-        h = (
-            identified.tool_mass * np.asarray(identified.p_SToolcm) - nominal_mass * nominal_com
-            if identified.has_tool()
-            else np.zeros(3)
-        )
-        self.dm, self.dh = dm, h
+        # the weight beyond the nominal tool's (which the sensor's tool model takes off);
+        # its moment is not needed: a touch is judged by |F|
+        self.dm = identified.tool_mass - nominal_mass if identified.has_tool() else 0.0
 
     def force(self, t: np.ndarray, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
         return np.array([self.one(t[i], q[i], wrench[i]) for i in range(len(t))])
@@ -242,7 +238,7 @@ def register(rig, planner, run, identified, nominal_tool, c, progress=False):
     part_W = (X_WP0 @ np.asarray(run.part_mesh.mesh.vertices).T).T
     z_safe = float(part_W[:, 2].max()) + SAFE_HEIGHT
     probes, model, courses, skipped = plan(run, roller, c, planner, z_safe)
-    reading = _Reading(rig, identified, *nominal_tool)
+    reading = _Reading(rig, identified, nominal_tool[0])
     compression = RollerCompression(config.cell.roller)
     t_start = rig.time
     touches, contacts, names, forces, curvatures = [], [], [], [], []

@@ -143,6 +143,7 @@ TARGETS: dict[str, tuple[str, ...]] = {
     "afp_drake/cell/contact_patch.py": ("tests/cell/test_contact_patch.py",),
     "afp_drake/sim/outputs.py": ("tests/sim/test_outputs.py",),
     "afp_drake/sim/commission.py": ("tests/sim/test_commission_steps.py",),
+    "afp_drake/sim/commission_probe.py": ("tests/sim/test_commission_probe.py",),
     "afp_drake/cell/roller_fe.py": (
         "tests/cell/test_roller_fe_model.py",
         "tests/cell/test_roller_fe.py",
