@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from itertools import pairwise
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -89,8 +90,8 @@ class CoursePath:
         self.s_knots = s
         self.points_W = p
         self.normals_W = n / np.linalg.norm(n, axis=1, keepdims=True)
-        self._p = CubicSpline(s, p, axis=0, bc_type="natural")
-        self._n = CubicSpline(s, self.normals_W, axis=0, bc_type="natural")
+        self._p = CubicSpline(s, p, bc_type="natural")  # along axis 0
+        self._n = CubicSpline(s, self.normals_W, bc_type="natural")
         self._dp = self._p.derivative()
 
     def reversed(self) -> CoursePath:
@@ -285,7 +286,7 @@ class CartesianReference:
     def __init__(self, segments: list[Segment]):
         if not segments:
             raise AfpInputError("a reference needs at least one segment")
-        for a, b in zip(segments[:-1], segments[1:], strict=False):
+        for a, b in pairwise(segments):
             if abs(a.t1 - b.t0) > 1e-9:
                 raise AfpInputError("reference segments must be contiguous in time")
         self.segments = segments
@@ -302,8 +303,8 @@ class CartesianReference:
     def segment_indices(self, times) -> np.ndarray:
         """Index of the segment each time falls in (the first before the start, the last
         after the end)."""
-        i = np.searchsorted(self._t0, times, side="right") - 1
-        return np.clip(i, 0, len(self.segments) - 1)
+        # (at most the last: no segment starts after every time)
+        return np.maximum(np.searchsorted(self._t0, times, side="right") - 1, 0)
 
     def segment_at(self, t: float) -> Segment:
         return self.segments[int(self.segment_indices(t))]
