@@ -87,6 +87,17 @@ def test_the_sampled_reference_after_its_end_and_zero_length_phases():
     assert_allclose(times, [0.0, 0.001, 0.002, 0.003])  # through the end, 3.5 ms
     assert list(v[15]) == [Phase.HOLD, Phase.HOLD, Phase.COURSE, Phase.COURSE]
     assert list(v[18]) == [0.0] * 4 and list(v[17]) == [0.0, 0.0, 1.0, 1.0]
+    # a reference that ends in a zero-length unload or landing: sampled at its end, no NaN
+    for phase in (Phase.UNLOAD, Phase.LAND):
+        ref = CartesianReference(
+            [
+                HoldSegment(0.0, 0.002, Phase.COURSE, 0, X=a),
+                HoldSegment(0.002, 0.002, phase, 0, X=a),
+            ]
+        )
+        _, v = tf.sample_reference(ref, dt=1e-3)
+        assert np.isfinite(v).all() and v[15, -1] == phase
+    assert len(tf.sample_reference(ref)[0]) == 3  # 1 ms by default
 
 
 def test_sampled_signal_source_holds_each_sample():
@@ -111,8 +122,16 @@ def test_sampled_signal_source_holds_each_sample():
     assert_allclose(one.values_at([-1.0, 0.0, 5.0]).ravel(), [4.0, 4.0, 4.0])
     with pytest.raises(ValueError, match=r"values must be n × 3, got \(2, 2\)"):
         tf.SampledSignalSource(times, values[:, :2])
-    with pytest.raises(ValueError, match="uniformly spaced"):
+    with pytest.raises(ValueError, match="^times must be uniformly spaced$"):
         tf.SampledSignalSource(np.array([0.0, 0.1, 0.3]), values)
+    # uniform to 1e-9 s, absolutely: 5e-9 s off is not, nor 5 µs in 1 s
+    for uneven in ([0.0, 0.1, 0.2 + 5e-9], [0.0, 1.0, 2.000005]):
+        with pytest.raises(ValueError, match="uniformly spaced"):
+            tf.SampledSignalSource(np.array(uneven), values)
+    tf.SampledSignalSource(np.array([0.0, 0.1, 0.2 + 5e-10]), values)
+    assert src.get_output_port().get_name() == "y"
+    two = tf.SampledSignalSource(np.array([0.5, 0.75]), np.array([[1.0, 2.0]]))  # one step
+    assert_allclose(two.values_at([0.6, 0.76, 3.0]).ravel(), [1.0, 2.0, 2.0])
     with pytest.raises(ValueError):
         tf.SampledSignalSource(np.array([]), np.zeros((2, 0)))
 
