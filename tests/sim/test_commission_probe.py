@@ -13,7 +13,9 @@ from numpy.testing import assert_allclose
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from afp_drake.cell.config import IdentifiedCell
+from afp_drake.cell.roller_model import RollerCompression
 from afp_drake.errors import AfpInputError
+from afp_drake.planning.ik import solve_tool_pose
 from afp_drake.planning.registration import MIN_SINGULAR_VALUE, Probe
 from afp_drake.sim import commission_probe as cp
 from afp_drake.sim.commission import _Planner
@@ -135,13 +137,19 @@ def test_shifted_and_raised_poses_keep_their_orientation():
     assert_allclose(X.translation(), [0.4, -0.1, 0.2], atol=0)  # X itself untouched
 
 
+def _key(q):
+    return tuple(np.round(np.asarray(q), 9))
+
+
 class _Rig:
     """What register and the moves read of the commissioning rig, with a fixed reading."""
 
-    def __init__(self, cell, wrench=(0.0,) * 6, touches=True, g_S=(0.0, 0.0, -9.81)):
+    def __init__(self, cell, wrench=(0.0,) * 6, touches=True, g_S=(0.0, 0.0, -9.81), at=None):
+        """at: {the guarded move's end q (rounded, a tuple): the q where it touches}."""
         self.cell, self.time, self.moves = cell, 0.0, []
         self._q = np.array([0.0, 0.5, 1.5, 0.0, 1.0, 0.0])
         self._wrench, self._touches, self._g = np.asarray(wrench), touches, np.asarray(g_S)
+        self._at = at or {}
 
     def q_commanded(self):
         return self._q.copy()
@@ -152,6 +160,8 @@ class _Rig:
 
     def guarded_move(self, q_end, duration, force, reading):
         self.guarded = (np.asarray(q_end).copy(), duration, force)
+        self._q = self._at.get(_key(q_end), self._q)
+        self.time += 0.5 * duration
         return self._touches
 
     def hold(self, duration):
@@ -266,7 +276,8 @@ def test_a_probe_that_finds_nothing_or_holds_no_force_says_which(blade):
         r"held 1.2 N at rest",
     ):
         cp.register(rig, blade.planner, blade.run, IdentifiedCell(), (1.0, np.zeros(3)), c)
-    assert rig.time == pytest.approx(sum(d for _, d in rig.moves) + 0.4)  # settle + average
+    guarded = 0.5 * rig.guarded[1]  # the fake rig's guarded move takes half its time
+    assert rig.time == pytest.approx(sum(d for _, d in rig.moves) + guarded + 0.4)  # + hold
 
 
 def test_the_fits_sigma_is_reported_in_metres_and_degrees():
@@ -295,3 +306,59 @@ def test_the_registration_errors_are_against_the_true_pose():
     assert errors["part_translation_m"] == pytest.approx(np.sqrt(0.002**2 + 0.001**2))
     assert errors["part_rotation_deg"] == pytest.approx(0.5, rel=1e-9)
     assert errors["part_course_point_m"] > errors["part_translation_m"] * 0.5
+
+
+def test_touches_where_the_part_is_register_it_there(blade, capsys):
+    """A rig that touches each probe where the nominal part is, its roller δ(F, κ) deep at a
+    steady 3 N: the fit gives back the nominal pose within its own 3σ and the courses
+    within 0.1 mm, and the report says what was touched,
+    with what force, how well it fits, how sure it is and how long it took."""
+    cell, c = blade.planner.cell, blade.c
+    probes, model, _, skipped = cp.plan(blade.run, blade.roller, c, blade.planner, blade.z_safe)
+    compression = RollerCompression(blade.config.cell.roller)
+    at = {}
+    for p in probes:
+        X_touch = blade.X_WP0 @ p.X_PC_at_touch()
+        tilt = model.tilt(blade.X_WP0, X_touch, model.contact_line(p.p_C_contact))
+        deep = compression.depth(3.0, p.curvature, tilt) * (blade.X_WP0.rotation() @ p.u_P)
+        X = cp._shifted(X_touch, deep)
+        q, ok = solve_tool_pose(cell.plant, cell.contact_frame, X, p.q[1], 1e-8, 1e-7)
+        assert ok
+        at[_key(p.q[2])] = q
+    rig = _Rig(cell, wrench=(0.0, 0.0, 3.0, 0.0, 0.0, 0.0), at=at)
+    fit, report, courses = cp.register(
+        rig, blade.planner, blade.run, IdentifiedCell(), (1.0, np.zeros(3)), c, progress=True
+    )
+    # the fit's own uncertainty is what it is sure of: the span (y) to 81 µm (1σ) here
+    assert np.all(np.abs(fit.x) <= 3 * fit.sigma), (fit.x, fit.sigma)
+    assert cp.course_point_error(courses, fit.X_WP, blade.X_WP0) < 1e-4  # the issue's bar
+    assert report["touches"] == [p.name for p in probes]
+    assert report["forces_n"] == pytest.approx([3.0] * len(probes), rel=1e-12)
+    assert report["out_of_reach"] == skipped
+    assert report["residual_rms_m"] == fit.residual_rms < 2e-5
+    assert report["residuals_m"] == fit.residuals.tolist() and len(fit.residuals) == len(probes)
+    assert list(report["sigma"]) == ["x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg"]
+    assert list(report["sigma"].values()) == cp._sigma(fit)
+    assert report["iterations"] == fit.iterations >= 1
+    assert report["sim_time_s"] == pytest.approx(rig.time)
+    assert_allclose(report["p_WP"], fit.X_WP.translation(), atol=0)
+    rpy = np.degrees(RollPitchYaw(fit.X_WP.rotation()).vector())
+    assert_allclose(report["rpy_WP_deg"], rpy, atol=0)
+    assert_allclose(report["rpy_WP_deg"], blade.config.cell.part.placement.rpy_WP_deg, atol=0.01)
+    assert len(courses) == len(cp.plan(blade.run, blade.roller, c, blade.planner, blade.z_safe)[2])
+    out = capsys.readouterr().out
+    assert (
+        out
+        == f"commission: part registered from {len(probes)} touches ({rig.time:.1f} s simulated)\n"
+    )
+    # each probe: (back off, lift,) above, begin; then back off and lift at the end
+    assert len(rig.moves) == 4 * len(probes)
+    assert_allclose(rig.moves[0][0], probes[0].q[0], atol=0)
+    assert_allclose(rig.moves[1][0], probes[0].q[1], atol=0)
+    assert_allclose(rig.moves[2][0], probes[0].q[1], atol=0)  # back to where it began
+    assert_allclose(rig.moves[4][0], probes[1].q[0], atol=0)
+    assert_allclose(rig.moves[-2][0], probes[-1].q[1], atol=0)
+    lift = _fk(cell, rig.moves[-1][0]).translation()
+    assert lift[2] == pytest.approx(
+        max(blade.z_safe, _fk(cell, probes[-1].q[1]).translation()[2]), abs=1e-5
+    )
