@@ -178,6 +178,23 @@ def test_initial_weights_are_a_seeded_pattern_over_minus_one_zero_one():
     assert not np.array_equal(nn.initial_weights(6, seed=4), a)
     patterned = nn.initial_weights(6, seed=3, output_layer="pattern")
     assert set(np.unique(patterned)) == {-1.0, 0.0, 1.0}
+    assert_allclose(nn.initial_weights(2), nn.initial_weights(2, seed=0, output_layer="zero"))
+    with pytest.raises(ValueError, match=r"^output_layer must be 'zero' or 'pattern', got 'x'$"):
+        nn.initial_weights(2, output_layer="x")
+
+
+def test_input_scales_map_each_inputs_range_to_one():
+    scale = nn.input_scale(x_range=2.0, u_range=50.0, e_range=0.5)
+    assert_allclose(scale, [0.5] * 4 + [0.02] * 4 + [2.0], rtol=1e-15)
+    assert_allclose(nn.JOINT_INPUT_SCALE, nn.input_scale(np.pi, 64.0, 0.1), rtol=0)
+
+
+def test_augment_appends_the_bias_input_along_the_last_axis():
+    assert_allclose(nn.augment([0.5, -2.0]), [0.5, -2.0, 1.0], atol=0)
+    batch = nn.augment(np.arange(6.0).reshape(3, 2))
+    assert batch.shape == (3, 3)
+    assert_allclose(batch[:, -1], 1.0, atol=0)
+    assert nn.augment([1, 2]).dtype == np.float64
 
 
 @pytest.mark.parametrize(
