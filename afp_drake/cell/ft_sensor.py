@@ -25,6 +25,9 @@ from afp_drake.errors import AfpInputError
 
 #: The compiled kernel by default unless AFP_DRAKE_KERNELS=0 (see controllers/_common.py).
 USE_KERNELS = os.environ.get("AFP_DRAKE_KERNELS", "1") != "0"
+#: Noise samples drawn at once (a block of `NOISE_BLOCK` × 6 from the seed and the block
+#: index): a draw per block, not per step.
+NOISE_BLOCK = 4096
 
 
 @dataclass
@@ -87,6 +90,12 @@ class FtSensorConfig:
             )
         if not (np.isfinite(self.period) and self.period > 0):
             raise AfpInputError(f"ft_sensor.period = {self.period!r} must be > 0")
+        if (
+            not isinstance(self.seed, int | np.integer)
+            or isinstance(self.seed, bool)
+            or self.seed < 0
+        ):
+            raise AfpInputError(f"ft_sensor.seed = {self.seed!r} must be an integer ≥ 0")
         for name, top, unit in (("bias_force", 50.0, "N"), ("bias_drift", 1.0, "N/s")):
             v = getattr(self, name)
             if v and (len(v) != 3 or not np.isfinite(v).all() or np.abs(np.asarray(v)).max() > top):
@@ -121,8 +130,8 @@ class ForceTorqueSensor(LeafSystem):
         wrench_W (6): the same, expressed in world (moment still about S's origin).
         force_magnitude (1): |F| = sqrt(Fx² + Fy² + Fz²) (paper eq. 9), N.
         normal_force (1): n·F, N (positive when the tool presses on the part).
-    State (only with noise / low-pass / delay): the processed wrench_S, the delay line
-        and the noise generator; updated every `period` seconds.
+    State (only with noise / low-pass / delay / bias): the processed wrench_S, the delay
+        line and the noise sample held over the period; updated every `period` seconds.
     Parameters: the tool's mass (kg), COM in S (m) and, for inertia compensation, its
         spatial inertia about S, fixed at construction.
     Everything is computed once per step in a cache entry the four outputs share.
@@ -213,7 +222,20 @@ class ForceTorqueSensor(LeafSystem):
             self._delay = (
                 self.DeclareDiscreteState(int(c.delay_steps) * 6) if c.delay_steps > 0 else None
             )
-            self._rng = self.DeclareAbstractState(AbstractValue.Make(np.random.default_rng(c.seed)))
+            # The noise is a pure function of (seed, sample index), drawn a block at a time:
+            # a numpy Generator held as abstract state is deep-copied by Drake at every
+            # update, which doubled the step's cost.
+            self._noise_std = np.repeat([c.noise_force_std, c.noise_torque_std], 3)
+            self._noise_block: tuple[int, np.ndarray] = (-1, np.zeros((0, 6)))
+            # This sample's processed reading, shared by the outputs and the update.
+            self._processed = self.DeclareCacheEntry(
+                description="processed",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(np.zeros(6)),
+                    calc=lambda context, value: value.set_value(self._processed_now(context)),
+                ),
+                prerequisites_of_calc={self.all_sources_ticket()},
+            )
             self.DeclarePeriodicUnrestrictedUpdateEvent(c.period, 0.0, self._update)
         if self._compiled:
             m = self._measurement
@@ -309,10 +331,12 @@ class ForceTorqueSensor(LeafSystem):
             out[:6] -= self._tare.tare_at(context.get_time())
         out[6:] = R_WS.ravel()
 
-    def _processed_now(self, context: Context, R_WS: np.ndarray | None = None) -> np.ndarray:
+    def _processed_now(self, context: Context) -> np.ndarray:
         """Noise + low-pass applied to the current ideal reading (before the delay)."""
-        R_WS = self._R_WS(context) if R_WS is None else R_WS
-        x = self._ideal(context, R_WS) + context.get_discrete_state(self._noise).get_value()
+        x = (
+            self._ideal(context, self._R_WS(context))
+            + context.get_discrete_state(self._noise).get_value()
+        )
         if self._has_bias:
             x[:3] += self._config.bias_at(context.get_time())
         y_prev = context.get_discrete_state(self._filtered).get_value()
@@ -323,11 +347,19 @@ class ForceTorqueSensor(LeafSystem):
             return self._ideal(context, R_WS)
         if self._delay is not None:
             return context.get_discrete_state(self._delay).get_value()[:6].copy()
-        return self._processed_now(context, R_WS)
+        return self._processed.Eval(context).copy()
+
+    def noise_at(self, k: int) -> np.ndarray:
+        """The noise of sample k (held from t = k · period on), [F; M] in S: N(0, σ²) per
+        axis, a pure function of the seed and k (the same draw however often it is asked)."""
+        block, row = divmod(int(k), NOISE_BLOCK)
+        if self._noise_block[0] != block:
+            draw = np.random.default_rng([self._config.seed, block]).standard_normal
+            self._noise_block = (block, draw((NOISE_BLOCK, 6)) * self._noise_std)
+        return self._noise_block[1][row]
 
     def _update(self, context: Context, state) -> None:
-        c = self._config
-        y = self._processed_now(context)
+        y = self._processed.Eval(context)
         state.get_mutable_discrete_state(int(self._filtered)).set_value(y)
         if self._delay is not None:
             d = state.get_mutable_discrete_state(int(self._delay))
@@ -335,13 +367,8 @@ class ForceTorqueSensor(LeafSystem):
             buf[:-6] = buf[6:]
             buf[-6:] = y
             d.set_value(buf)
-        rng = state.get_mutable_abstract_state(int(self._rng)).get_value()
-        noise = np.zeros(6)
-        if c.noise_force_std > 0:
-            noise[:3] = rng.normal(0.0, c.noise_force_std, 3)
-        if c.noise_torque_std > 0:
-            noise[3:] = rng.normal(0.0, c.noise_torque_std, 3)
-        state.get_mutable_discrete_state(int(self._noise)).set_value(noise)
+        k = round(context.get_time() / self._config.period)
+        state.get_mutable_discrete_state(int(self._noise)).set_value(self.noise_at(k))
 
     # -- outputs -----------------------------------------------------------------------
     def _calc_wrench_S(self, context: Context, output: BasicVector) -> None:

@@ -56,6 +56,13 @@ SIDES = {
 
 
 def _forces(roller: RollerConfig, curvature: float, side: str, tilt: float = 0.0) -> np.ndarray:
+    """The elastic force (N) at each of DEPTHS, the axle tilted by `tilt` (rad)."""
+    return _forces_over_tilts(roller, curvature, side, [tilt])[0]
+
+
+def _forces_over_tilts(roller: RollerConfig, curvature: float, side: str, tilts) -> np.ndarray:
+    """The elastic force (N) over [tilt, depth]: one scene of the roller and the part, the
+    roller posed at each tilt and depth."""
     scene_graph = SceneGraph()
     source = scene_graph.RegisterSource("roller_model")
     frame = scene_graph.RegisterFrame(source, GeometryFrame("C"))
@@ -82,7 +89,6 @@ def _forces(roller: RollerConfig, curvature: float, side: str, tilt: float = 0.0
     context = scene_graph.CreateDefaultContext()
     # the tilt: about the rolling direction (x_C for the lowest edge, z_C for the front)
     axis = np.array([1.0, 0.0, 0.0]) if side == "bottom" else np.array([0.0, 0.0, 1.0])
-    R_WC = SIDES[side] @ RotationMatrix(AngleAxis(tilt, axis))
     edge_C = (
         np.array([0.0, 0.0, 0.0])
         if side == "bottom"
@@ -90,29 +96,38 @@ def _forces(roller: RollerConfig, curvature: float, side: str, tilt: float = 0.0
     )
     poses = FramePoseVector()
     port = scene_graph.get_source_pose_port(source)
-    forces = []
-    for depth in DEPTHS:
-        # the edge `depth` below the part's top
-        p = np.array([0.0, 0.0, -depth]) - R_WC.matrix() @ edge_C
-        poses.set_value(frame, RigidTransform(R_WC, p))
-        port.FixValue(context, poses)
-        query = scene_graph.get_query_output_port().Eval(context)
-        force = 0.0
-        for surface in query.ComputeContactSurfaces(HydroelasticContactRepresentation.kTriangle):
-            mesh, field = surface.tri_mesh_W(), surface.tri_e_MN()
-            for f in range(mesh.num_elements()):
-                e = mesh.element(f)
-                p_mean = np.mean([field.EvaluateAtVertex(e.vertex(i)) for i in range(3)])
-                force += p_mean * mesh.area(f) * abs(mesh.face_normal(f)[2])
-        forces.append(force)
-    return np.array(forces)
+    forces = np.zeros((len(tilts), len(DEPTHS)))
+    for i, tilt in enumerate(tilts):
+        R_WC = SIDES[side] @ RotationMatrix(AngleAxis(tilt, axis))
+        for j, depth in enumerate(DEPTHS):
+            # the edge `depth` below the part's top
+            p = np.array([0.0, 0.0, -depth]) - R_WC.matrix() @ edge_C
+            poses.set_value(frame, RigidTransform(R_WC, p))
+            port.FixValue(context, poses)
+            query = scene_graph.get_query_output_port().Eval(context)
+            surfaces = query.ComputeContactSurfaces(HydroelasticContactRepresentation.kTriangle)
+            forces[i, j] = sum(_normal_force(s.tri_mesh_W(), s.tri_e_MN()) for s in surfaces)
+    return forces
+
+
+def _normal_force(mesh, field) -> float:
+    """Σ p·A·|n_z| over a contact surface: each triangle's mean vertex pressure times its
+    area projected on the part's top (½ |(b − a) × (c − a)|_z)."""
+    v = np.array(mesh.vertices())
+    tri = np.array([[t.vertex(0), t.vertex(1), t.vertex(2)] for t in mesh.triangles()])
+    pressure = np.array([field.EvaluateAtVertex(i) for i in range(len(v))])
+    a, b, c = v[tri[:, 0]], v[tri[:, 1]], v[tri[:, 2]]
+    projected = 0.5 * np.abs(
+        (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    )
+    return float(pressure[tri].mean(axis=1) @ projected)
 
 
 @lru_cache(maxsize=8)
 def _table(radius, width, modulus, dissipation, mu_s, mu_d, hint):
     """Force (N) over [curvature, tilt, depth]."""
     roller = RollerConfig(radius, width, modulus, dissipation, mu_s, mu_d, hint)
-    return np.array([[_forces(roller, k, "bottom", a) for a in TILTS] for k in CURVATURES])
+    return np.array([_forces_over_tilts(roller, k, "bottom", TILTS) for k in CURVATURES])
 
 
 class RollerCompression:

@@ -82,6 +82,8 @@ class CommissionCell:
         builder.Connect(ref.get_output_port(0), pid.GetInputPort("q_d"))
         builder.Connect(ref.get_output_port(1), pid.GetInputPort("v_d"))
         self._model = nominal_model_plant(config.cell)
+        self._model_context = self._model.CreateDefaultContext()  # for the encoders' FK
+        self._model_S = self._model.GetFrameByName(self.cell.sensor_frame.name())
         gravity = builder.AddNamedSystem(
             "gravity_compensation",
             InverseDynamics(self._model, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
@@ -216,11 +218,9 @@ class CommissionCell:
     def sensor_gravity_S(self, q: np.ndarray) -> np.ndarray:
         """Gravity's direction and size in the sensor frame S at q (m/s²), from the
         kinematic model (joint encoders)."""
-        plant = self._model
-        ctx = plant.CreateDefaultContext()
+        plant, ctx = self._model, self._model_context
         plant.SetPositions(ctx, q)
-        S = plant.GetFrameByName(self.cell.sensor_frame.name())
-        R_WS = S.CalcPoseInWorld(ctx).rotation().matrix()
+        R_WS = self._model_S.CalcPoseInWorld(ctx).rotation().matrix()
         return R_WS.T @ plant.gravity_field().gravity_vector()
 
 

@@ -13,7 +13,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from afp_drake.cell.config import CellConfig, PartConfig, RollerConfig
-from afp_drake.cell.ft_sensor import ForceTorqueSensor, FtSensorConfig, connect_ft_sensor
+from afp_drake.cell.ft_sensor import (
+    NOISE_BLOCK,
+    ForceTorqueSensor,
+    FtSensorConfig,
+    connect_ft_sensor,
+)
 from afp_drake.cell.plant import add_afp_cell
 from afp_drake.cell.press_rig import build_slider_press, roller_compression
 from afp_drake.cell.workpiece import PartPlacement
@@ -280,18 +285,46 @@ def test_sensor_torque_noise_is_zero_mean_gaussian_on_the_moment_only(plate_stl)
         sc = sensor.GetMyContextFromRoot(sim.get_mutable_context())
         out = []
         for k in range(1, 400):
-            sim.AdvanceTo(1.0 + k * 1e-3)
+            sim.AdvanceTo(1.0 + (k + 0.5) * 1e-3)  # mid-period: the sample of t_k = k ms
             out.append(sensor.GetOutputPort("wrench_S").Eval(sc).copy())
         return np.array(out)
 
     clean = run(None)
-    noisy = run(FtSensorConfig(noise_torque_std=0.05, seed=3))
+    config = FtSensorConfig(noise_torque_std=0.05, seed=3)
+    noisy = run(config)
     noise = noisy - clean
+    # a reading in (t_k, t_k+1) holds the draw of sample k: the update at t_k draws it
+    sensor = build_press_rig(plate_stl, 10.0, sensor_config=config)[2]
+    drawn = np.array([sensor.noise_at(1000 + k) for k in range(1, 400)])
+    assert_allclose(noise[:, 3:], drawn[:, 3:], atol=1e-9)
+    assert_allclose(drawn[:, :3], 0.0)
     assert_allclose(noise[:, :3], 0.0, atol=1e-9)  # the force channels are untouched
     for axis in range(3, 6):
         assert np.std(noise[:, axis]) == pytest.approx(0.05, rel=0.15)
         assert abs(np.mean(noise[:, axis])) < 4 * 0.05 / np.sqrt(len(noise))
     assert abs(np.corrcoef(noise[:, 3], noise[:, 4])[0, 1]) < 0.2  # independent axes
+
+
+def test_sensor_noise_is_a_pure_function_of_the_seed_and_the_sample(plate_stl):
+    """noise_at(k) draws a block of NOISE_BLOCK samples at a time: the same k gives the
+    same draw whenever it is asked and in a new sensor; blocks do not repeat."""
+    config = FtSensorConfig(noise_force_std=0.2, noise_torque_std=0.01, seed=7)
+    sensor = build_press_rig(plate_stl, 10.0, sensor_config=config)[2]
+    ks = [0, 5, NOISE_BLOCK - 1, NOISE_BLOCK, 3 * NOISE_BLOCK + 2]
+    first = [sensor.noise_at(k).copy() for k in ks]
+    again = [sensor.noise_at(k).copy() for k in reversed(ks)][::-1]
+    other = build_press_rig(plate_stl, 10.0, sensor_config=config)[2]
+    assert_allclose(again, first, rtol=0, atol=0)
+    assert_allclose([other.noise_at(k) for k in ks], first, rtol=0, atol=0)
+    block0 = np.array([sensor.noise_at(k) for k in range(NOISE_BLOCK)])
+    block1 = np.array([sensor.noise_at(NOISE_BLOCK + k) for k in range(NOISE_BLOCK)])
+    assert np.abs(block0 - block1).min() > 0.0  # the next block is a new draw
+    for block in (block0, block1):
+        assert_allclose(block.std(axis=0), [0.2] * 3 + [0.01] * 3, rtol=0.05)
+    reseeded = build_press_rig(
+        plate_stl, 10.0, sensor_config=FtSensorConfig(noise_force_std=0.2, seed=8)
+    )[2]
+    assert not np.allclose(reseeded.noise_at(5)[:3], first[1][:3])
 
 
 @pytest.mark.parametrize(
@@ -304,6 +337,9 @@ def test_sensor_torque_noise_is_zero_mean_gaussian_on_the_moment_only(plate_stl)
         ("lowpass_cutoff_hz", np.nan),
         ("period", 0.0),
         ("period", np.inf),
+        ("seed", -1),
+        ("seed", 1.5),
+        ("seed", True),
     ],
 )
 def test_sensor_config_rejects_bad_values(field, value):
