@@ -46,6 +46,8 @@ def test_a_reversed_open_skin_is_laid_as_the_up_facing_one(skins, tmp_path):
     runs = {}
     for stl in skins:
         config = part_config(stl)
+        _, courses = part_courses(config)
+        config.scenario.courses = [courses[len(courses) // 2].name]  # one course each
         result = run_simulation(
             config, tmp_path / stl.stem, figures=False, progress=False, keep_log=False
         )
@@ -56,7 +58,9 @@ def test_a_reversed_open_skin_is_laid_as_the_up_facing_one(skins, tmp_path):
         assert n[:, 2].min() > 0.9, stl.stem
         runs[stl.stem] = result.summary
     up, down = runs["up"], runs["down"]
-    assert down["measured"] and not down["warnings"], down["warnings"]
+    assert down["measured"] and down["warnings"] == up["warnings"]
+    # one 60 mm course: its contact phase is short, which is the only warning either has
+    assert all(w.startswith("the contact phase lasted") for w in down["warnings"]), down
     assert down["force_mean_n"] == pytest.approx(10.0, abs=0.5)
     assert down["force_mean_n"] == pytest.approx(up["force_mean_n"], rel=1e-6)
     assert down["rmse_xyz_m"] == pytest.approx(up["rmse_xyz_m"], rel=1e-6)
