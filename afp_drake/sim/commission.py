@@ -47,7 +47,7 @@ from afp_drake.errors import AfpInputError
 from afp_drake.planning.ik import solve_tool_pose
 from afp_drake.planning.kinematics import joint_bounds
 from afp_drake.sim.commission_cell import CommissionCell
-from afp_drake.sim.commission_probe import register, registration_errors
+from afp_drake.sim.commission_probe import check_rigid_part, register, registration_errors
 from afp_drake.sim.scenario import PreparedRun, plan_scenario, prepare_run
 
 #: The friction moves' acceleration and deceleration time (s) and the settling time
@@ -230,19 +230,30 @@ def _identify_load(rig: CommissionCell, poses, c, nominal_mass, nominal_com):
     )
 
 
+def _cruise(v: float, travel: float) -> float:
+    """How long (s) a friction move at v rad/s cruises within `travel` rad (at most 1 s)."""
+    return min(1.0, travel / v - RAMP_S)
+
+
+def _check_friction_moves(c) -> None:
+    """Each friction speed must cruise 0.2 s or more within friction_travel."""
+    for v in c.friction_speeds:
+        cruise = _cruise(v, c.friction_travel)
+        if cruise < 0.2:
+            raise AfpInputError(
+                f"commission.friction_speeds: {v:g} rad/s leaves {max(cruise, 0.0):.2g} s at "
+                f"speed within commission.friction_travel = {c.friction_travel:g} rad (0.2 s "
+                "needed); lower the speed or raise friction_travel"
+            )
+
+
 def _identify_friction(rig: CommissionCell, planner: _Planner, model, c):
     travel = c.friction_travel
     signs = planner.friction_direction(travel, c)
     rig.move_to(planner.q_air, c.move_time)
     windows = []
     for v in c.friction_speeds:
-        cruise = min(1.0, travel / v - RAMP_S)
-        if cruise < 0.2:
-            raise AfpInputError(
-                f"commission.friction_speeds: {v:g} rad/s leaves {max(cruise, 0.0):.2g} s at "
-                f"speed within commission.friction_travel = {travel:g} rad (0.2 s needed); "
-                "lower the speed or raise friction_travel"
-            )
+        cruise = _cruise(v, travel)
         t, pos, vel = _trapezoid(v, cruise)
         for direction in (1.0, -1.0):
             t0 = rig.time
@@ -271,14 +282,20 @@ def _identify_friction(rig: CommissionCell, planner: _Planner, model, c):
 def commission(config, progress: bool = False) -> CommissionResult:
     """Commissions the cell of `config` (module doc); the run's config is not changed."""
     wall0 = time.perf_counter()
-    run = prepare_run(config)
-    cfg = run.config
-    c = cfg.commission
+    c = config.commission
     if not (c.tool_load or c.joint_friction or c.part_registration):
         raise AfpInputError(
             "commission: every step is off (commission.tool_load, part_registration, "
             "joint_friction)"
         )
+    # what would be refused only after minutes of motion is refused before any
+    if c.part_registration:
+        check_rigid_part(config)
+    if c.joint_friction:
+        _check_friction_moves(c)
+    run = prepare_run(config)
+    cfg = run.config
+    c = cfg.commission
     planner = _Planner(run)
     # The rig's sensor and models are the nominal ones (an earlier identification does
     # not enter what is measured now); a step switched off keeps its earlier values.

@@ -224,16 +224,21 @@ def _move(rig, q_to):
     rig.move_to(q_to, max(0.4, dq / TRANSFER_JOINT_SPEED, dp / TRANSFER_SPEED))
 
 
-def register(rig, planner, run, identified, nominal_tool, c, progress=False):
-    """Probes the part and fits its pose; returns (fit, report)."""
-    config = run.config
-    X_WP0 = config.cell.part.placement.X_WP()
+def check_rigid_part(config) -> None:
+    """Registration by touch models the roller's compression on a rigid part only."""
     if config.cell.part.hydroelastic_modulus > 0:
         raise AfpInputError(
             "part registration by touch models the roller's compression on a rigid part; "
             f"cell.part.hydroelastic_modulus = {config.cell.part.hydroelastic_modulus:g} Pa "
             "would sink the touches deeper (set commission.part_registration: false)"
         )
+
+
+def register(rig, planner, run, identified, nominal_tool, c, progress=False):
+    """Probes the part and fits its pose; returns (fit, report)."""
+    config = run.config
+    X_WP0 = config.cell.part.placement.X_WP()
+    check_rigid_part(config)
     roller = roller_probe(rig.cell)
     part_W = (X_WP0 @ np.asarray(run.part_mesh.mesh.vertices).T).T
     z_safe = float(part_W[:, 2].max()) + SAFE_HEIGHT
