@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/before_after.py [--before REF] [--after REF]
         [--scenario II --test 3 --controller pid-nn] [--start 8] [--window 0.5] [--repeats 7]
+        [--set KEY=VALUE ...]
 
 Each commit is checked out in a temporary git worktree (`--after` defaults to the working
 tree itself) and runs in its own worker process: it builds the run, advances it to
@@ -9,7 +10,9 @@ tree itself) and runs in its own worker process: it builds the run, advances it 
 time of that window (`time.process_time` of its own process). The two workers are
 asked in turn, window by window, so that load from elsewhere on the machine falls on both
 alike. Printed: min and median µs/step of each and the ratio after / before. Both workers
-run the same Python (this venv); each imports the package of its own checkout.
+run the same Python (this venv); each imports the package of its own checkout. `--set`
+(repeatable) changes the preset in both alike, e.g. the real cell's F/T sensor:
+`--set ft_sensor.noise_force_std=0.05 --set ft_sensor.lowpass_cutoff_hz=200`.
 
 The default `--before` is 991d1a3, the last commit before the speed work of
 docs/benchmarks.md ("Where a step's time goes").
@@ -28,14 +31,16 @@ ROOT = Path(__file__).resolve().parents[1]
 BEFORE = "991d1a3"
 
 
-def worker(repo: str, scenario: str, test: int, controller: str, start: float) -> None:
+def worker(repo: str, scenario: str, test: int, controller: str, start: float, sets) -> None:
     """Builds the run from `repo`'s package, then times windows on request (stdin lines
     holding a window length in s; answers one JSON line each)."""
     sys.path.insert(0, repo)
     from afp_drake.sim.presets import preset
+    from afp_drake.sim.resolve import parse_set, with_values
     from afp_drake.sim.simulation import AfpSimulation
 
-    sim = AfpSimulation(preset(scenario, test, controller))
+    values = dict(parse_set(item) for item in sets)
+    sim = AfpSimulation(with_values(preset(scenario, test, controller), values, "--set"))
     sim.simulator.AdvanceTo(start)
     print(json.dumps({"ready": True}), flush=True)
     for line in sys.stdin:
@@ -62,6 +67,8 @@ def start_worker(repo: Path, args) -> subprocess.Popen:
         "--start",
         str(args.start),
     ]
+    for item in args.set:
+        cmd += ["--set", item]
     process = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     return process
 
@@ -96,10 +103,13 @@ def main() -> None:
     parser.add_argument("--start", type=float, default=8.0, help="s into the run")
     parser.add_argument("--window", type=float, default=0.5, help="simulated s per window")
     parser.add_argument("--repeats", type=int, default=7, help="windows per commit")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="a config value, both"
+    )
     parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        worker(args.worker, args.scenario, args.test, args.controller, args.start)
+        worker(args.worker, args.scenario, args.test, args.controller, args.start, args.set)
         return
 
     with tempfile.TemporaryDirectory(prefix="afp-before-after-") as tmp:
@@ -127,6 +137,7 @@ def main() -> None:
     print(
         f"Scenario {args.scenario} Test {args.test} {args.controller}, CPU µs per 1 ms step, "
         f"{args.repeats} interleaved windows of {args.window:g} s from t = {args.start:g} s"
+        + (f", with {', '.join(args.set)}" if args.set else "")
     )
     stats = {name: (min(v), statistics.median(v)) for name, v in samples.items()}
     for name, (lo, med) in stats.items():
