@@ -48,6 +48,7 @@ from afp_drake.planning.ik import solve_tool_pose
 from afp_drake.planning.kinematics import joint_bounds
 from afp_drake.sim.commission_cell import CommissionCell
 from afp_drake.sim.commission_probe import check_rigid_part, register, registration_errors
+from afp_drake.sim.config import validate_config
 from afp_drake.sim.scenario import PreparedRun, plan_scenario, prepare_run
 
 #: The friction moves' acceleration and deceleration time (s) and the settling time
@@ -282,7 +283,12 @@ def _identify_friction(rig: CommissionCell, planner: _Planner, model, c):
 def commission(config, progress: bool = False) -> CommissionResult:
     """Commissions the cell of `config` (module doc); the run's config is not changed."""
     wall0 = time.perf_counter()
-    c = config.commission
+    if isinstance(config, PreparedRun):
+        asked = config.config
+    else:
+        validate_config(config)
+        asked = config
+    c = asked.commission
     if not (c.tool_load or c.joint_friction or c.part_registration):
         raise AfpInputError(
             "commission: every step is off (commission.tool_load, part_registration, "
@@ -290,10 +296,10 @@ def commission(config, progress: bool = False) -> CommissionResult:
         )
     # what would be refused only after minutes of motion is refused before any
     if c.part_registration:
-        check_rigid_part(config)
+        check_rigid_part(asked)
     if c.joint_friction:
         _check_friction_moves(c)
-    run = prepare_run(config)
+    run = prepare_run(config, validated=True)
     cfg = run.config
     c = cfg.commission
     planner = _Planner(run)

@@ -127,6 +127,38 @@ def test_bad_settings_name_the_field(values, message):
         commission(_config(values))
 
 
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        (
+            {"commission.friction_speeds": [0.1, 0.2, 1.0], "commission.tool_load": False},
+            "commission.friction_speeds: 1 rad/s leaves 0.1 s at speed",
+        ),
+        ({"cell.part.hydroelastic_modulus": 1e6}, "on a rigid part"),
+    ],
+)
+def test_settings_refused_before_any_motion_from_a_config_or_a_prepared_run(
+    values, message, monkeypatch
+):
+    """Refused before the run is prepared (a config) or the rig is built (its prepared
+    run): neither waits for planning or simulated motion."""
+    import afp_drake.sim.commission as module
+
+    prepared = module.prepare_run(_config(values))
+
+    def never(*args, **kwargs):
+        raise AssertionError("commissioning went on to build or move the rig")
+
+    monkeypatch.setattr(module, "CommissionCell", never)
+    with pytest.raises(AfpInputError, match=message):
+        commission(prepared)
+    monkeypatch.setattr(module, "prepare_run", never)
+    with pytest.raises(AfpInputError, match=message):
+        commission(_config(values))
+    with pytest.raises(AfpInputError, match="commission.friction_speeds"):
+        commission(_config({"commission.friction_speeds": [0.0, 0.2, 0.3]}))  # validated first
+
+
 def test_a_probe_that_misses_the_part_says_so():
     """The part 25 mm lower than placed: the first touch finds nothing where expected."""
     with pytest.raises(AfpInputError, match="missed the part.*probe_standoff"):
