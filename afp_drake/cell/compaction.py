@@ -22,11 +22,14 @@ It measures only: no controller reads it, and a run logs its output at the diagn
 period (`SimulationConfig.ply.log_compaction`), so that it is computed only then.
 
 The check beside the profile: the surface's elastic normal force, Σ e̅ A |n_f · n| over
-its triangles (e̅ the mean of a triangle's vertex pressures: exact for a linear field).
-The plant's contact force adds the Hunt–Crossley dissipation (with the rate of
-penetration: the roller's leading half is compressed as it rolls, its trailing half
-relaxes) and friction to it: the two agree at rest (tests/cell/test_compaction.py) and
-within about 1 % rolling at 10 mm/s on the bundled blade.
+the triangles of the faces that carry force (e̅ the mean of a triangle's vertex
+pressures: exact for a linear field). Drake's discrete solver leaves out the faces where
+the roller's pressure gradient lies in the surface (`carries_force`): they hold 1.4 % of
+the integrated pressure of the roller pressed at rest on a plate, and no force. Over the
+others the integral is the plant's contact force at rest within 0.1 %
+(tests/cell/test_compaction.py); rolling, the plant adds the Hunt–Crossley dissipation
+(with the rate of penetration: the roller's leading half is compressed as it rolls, its
+trailing half relaxes) and friction to it.
 """
 
 from __future__ import annotations
@@ -39,6 +42,9 @@ from afp_drake.errors import AfpInputError
 
 #: Pressure samples across the band (0.5 mm apart on a 10 mm band).
 DEFAULT_BINS = 20
+#: Drake's discrete solver leaves out a face whose pressure gradient into a compliant body
+#: is below this (Pa/m): `carries_force`.
+GRADIENT_EPS = 1e-14
 
 
 def profile_size(bins: int) -> int:
@@ -110,8 +116,16 @@ class CompactionProbe(LeafSystem):
         R = np.asarray(self._R_WT.Eval(context)).reshape(3, 3)  # row-major
         meshes = [surface_triangles(s) for s in self._surfaces(self._results.Eval(context))]
         if meshes:
+            vertices, values, triangles, carried = _joined(meshes)
             profile, force, centre = band_profile(
-                *_joined(meshes), normal, R[:, 1], self._offsets, self._p_WC.Eval(context)
+                vertices,
+                values,
+                triangles,
+                normal,
+                R[:, 1],
+                self._offsets,
+                self._p_WC.Eval(context),
+                carried,
             )
             out[: self._bins] = profile
             out[self._bins] = force
@@ -121,17 +135,18 @@ class CompactionProbe(LeafSystem):
 
 
 def _joined(meshes):
-    """One (vertices, values, triangles) from several."""
+    """One (vertices, values, triangles, carried) from several."""
     if len(meshes) == 1:
         return meshes[0]
     offset, tris = 0, []
-    for v, _, t in meshes:
+    for v, _, t, _ in meshes:
         tris.append(t + offset)
         offset += len(v)
     return (
         np.vstack([m[0] for m in meshes]),
         np.concatenate([m[1] for m in meshes]),
         np.vstack(tris),
+        np.concatenate([m[3] for m in meshes]),
     )
 
 
@@ -145,29 +160,59 @@ def band_centre(centroid, p_mid_W, lateral_W):
 
 
 def surface_triangles(surface):
-    """A ContactSurface as triangles: its vertices (V×3, W), the pressure at each (V, Pa)
-    and triangles (T×3 vertex indices): a triangle mesh as it is, each polygon of a
-    polygon mesh as a fan from its first vertex (the field is linear on a polygon, so the
-    fan carries it exactly)."""
+    """A ContactSurface as triangles: its vertices (V×3, W), the pressure at each (V, Pa),
+    triangles (T×3 vertex indices) and which of them carry force (T, bool): a triangle
+    mesh as it is, each polygon of a polygon mesh as a fan from its first vertex (the field
+    is linear on a polygon, so the fan carries it exactly).
+
+    A face carries force where Drake's discrete solver applies it (`carries_force`); the
+    others have a pressure but no force."""
+    carried = carries_force(surface)
     if surface.is_triangle():
         mesh, field = surface.tri_mesh_W(), surface.tri_e_MN()
         vertices = np.asarray(mesh.vertices(), dtype=float).reshape(-1, 3)
         tris = np.array([[t.vertex(i) for i in range(3)] for t in mesh.triangles()], dtype=int)
+        face = np.arange(len(tris))
     else:
         mesh, field = surface.poly_mesh_W(), surface.poly_e_MN()
         vertices = np.array([mesh.vertex(i) for i in range(mesh.num_vertices())], dtype=float)
-        data, tris, k = mesh.face_data(), [], 0
-        while k < len(data):  # [n, v_0 … v_{n−1}] per polygon
+        data, tris, face, k = mesh.face_data(), [], [], 0
+        for f in range(mesh.num_faces()):  # [n, v_0 … v_{n−1}] per polygon
             n = data[k]
             ids = data[k + 1 : k + 1 + n]
             tris += [(ids[0], ids[i], ids[i + 1]) for i in range(1, n - 1)]
+            face += [f] * (n - 2)
             k += n + 1
         tris = np.array(tris, dtype=int).reshape(-1, 3)
+        face = np.asarray(face, dtype=int)
     values = np.array([field.EvaluateAtVertex(i) for i in range(len(vertices))], dtype=float)
-    return vertices, values, tris
+    return vertices, values, tris, carried[face]
 
 
-def band_profile(vertices, values, triangles, normal_W, lateral_W, offsets, p_mid_W=None):
+def carries_force(surface) -> np.ndarray:
+    """Which faces of a ContactSurface Drake's discrete solver applies a force on (F, bool):
+    an area above 1e-14 m² and a pressure gradient into each compliant body along the
+    face's normal above 1e-14 Pa/m. On a face where the gradient lies in the surface (a
+    tetrahedron of the roller whose field does not grow into it) the solver has no
+    stiffness and leaves the face out, so its pressure carries no force (Drake's
+    DiscreteUpdateManager, AppendDiscreteContactPairsForHydroelasticContact)."""
+    faces = range(surface.num_faces())
+    area, normal = surface.area, surface.face_normal
+    out = np.fromiter((area(f) > 1e-14 for f in faces), dtype=bool, count=len(faces))
+    for has, grad, sign in (
+        (surface.HasGradE_M(), surface.EvaluateGradE_M_W, 1.0),
+        (surface.HasGradE_N(), surface.EvaluateGradE_N_W, -1.0),
+    ):
+        if has:  # a rigid body's gradient is infinite
+            g = np.array([grad(f) for f in faces]).reshape(-1, 3)
+            n = np.array([normal(f) for f in faces]).reshape(-1, 3)
+            out &= sign * np.einsum("ij,ij->i", g, n) >= GRADIENT_EPS
+    return out
+
+
+def band_profile(
+    vertices, values, triangles, normal_W, lateral_W, offsets, p_mid_W=None, carried=None
+):
     """The pressure at the sample points across the band, the elastic normal force and
     the band centre, from a contact surface as triangles (`surface_triangles`).
 
@@ -175,7 +220,9 @@ def band_profile(vertices, values, triangles, normal_W, lateral_W, offsets, p_mi
     lateral_W: the band's across direction (projected onto the tangent plane here);
     offsets: the sample points' distances from the centre along it (m);
     p_mid_W: a point of the roller's mid-plane (C): the band's centre is the surface's
-        area centroid moved along the lateral direction to its plane (None: the centroid).
+        area centroid moved along the lateral direction to its plane (None: the centroid);
+    carried: which triangles carry force (`surface_triangles`; None: all). The force is
+        the pressure integrated over those; the profile reads the whole field.
 
     Each sample point is found in the triangle it lies over, seen along the normal (the
     contact surface is a graph over the tangent plane: a patch a few millimetres long on a
@@ -189,7 +236,8 @@ def band_profile(vertices, values, triangles, normal_W, lateral_W, offsets, p_mi
     cross = np.cross(b - a, c - a)
     area2 = np.linalg.norm(cross, axis=1)  # twice each triangle's area
     mean_p = values[triangles].mean(axis=1)
-    force = float(0.5 * np.sum(mean_p * np.abs(cross @ n)))
+    weight = np.abs(cross @ n) if carried is None else np.abs(cross @ n) * carried
+    force = float(0.5 * np.sum(mean_p * weight))
     centroids = (a + b + c) / 3.0
     centre = (area2 @ centroids) / area2.sum()
     if p_mid_W is not None:

@@ -156,7 +156,7 @@ def pressed_patch(roller: RollerConfig, force: float, samples: int = 81) -> Pres
     _, z_C, results = _settled(roller, force)
     info = results.hydroelastic_contact_info(0)
     surface = info.contact_surface()
-    vertices, values, triangles = surface_triangles(surface)
+    vertices, values, triangles, _ = surface_triangles(surface)
     extent = np.ptp(vertices, axis=0)
     half = 0.6 * extent[0]
     x = np.linspace(-half, half, samples)

@@ -4,7 +4,12 @@ field, and the roller pressed on a flat plate at rest."""
 import numpy as np
 import pytest
 
-from afp_drake.cell.compaction import band_profile, sample_offsets, surface_triangles
+from afp_drake.cell.compaction import (
+    band_profile,
+    carries_force,
+    sample_offsets,
+    surface_triangles,
+)
 from afp_drake.cell.press_rig import build_slider_press, make_plate
 
 
@@ -37,18 +42,24 @@ def pressed(tmp_path_factory):
 
 
 def test_pressure_integrates_to_the_contact_force_at_rest(pressed):
-    vertices, values, tris = surface_triangles(pressed.contact_surface())
+    vertices, values, tris, carried = surface_triangles(pressed.contact_surface())
     # the roller's axle is along the rig's y: across the band
     offsets = sample_offsets(0.010, 20)
-    profile, force, centre = band_profile(vertices, values, tris, [0, 0, 1], [0, 1, 0], offsets)
+    profile, force, centre = band_profile(
+        vertices, values, tris, [0, 0, 1], [0, 1, 0], offsets, carried=carried
+    )
     contact = abs(pressed.F_Ac_W().translational()[2])
     assert contact == pytest.approx(10.0, rel=0.02)
-    # The issue's bar is 1 %; Drake's own surface does not meet it: its pressure integrates
-    # to 1.1-1.2 % more than the force the discrete solver applies, at rest, under every
-    # approximation (lagged, similar, sap, tamsi; measured, docs/ply.md). Held here at
-    # what holds, so that a change in either shows.
-    assert force == pytest.approx(contact, rel=0.015)
-    assert force > contact
+    # over the faces the discrete solver applies: the issue's bar is 1 %; measured 0.02 %
+    assert force == pytest.approx(contact, rel=1e-3)
+    # the faces it leaves out (the roller's field not growing into it along their normal)
+    # hold pressure but no force: counted, the integral is 1.4 % above the contact force
+    assert 0 < (~carried).sum() < len(carried)
+    _, every_face, _ = band_profile(vertices, values, tris, [0, 0, 1], [0, 1, 0], offsets)
+    assert every_face > 1.01 * contact
+    surface = pressed.contact_surface()
+    for f in np.flatnonzero(~carries_force(surface)):
+        assert surface.EvaluateGradE_M_W(f) @ surface.face_normal(f) < 1e-14
     # the band's 10 mm under the 30 mm roller's middle: pressed all across, evenly
     assert (profile > 0).all()
     assert profile.std() / profile.mean() < 0.05

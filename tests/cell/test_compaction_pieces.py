@@ -118,18 +118,22 @@ def test_drakes_surfaces_as_triangles_in_both_representations():
     assert tri.is_triangle() and not poly.is_triangle()
     results = []
     for surface in (tri, poly):
-        v, p, t = surface_triangles(surface)
+        v, p, t, carried = surface_triangles(surface)
         assert v.shape[1] == 3 and t.shape[1] == 3 and t.dtype.kind == "i"
+        assert carried.dtype == bool and carried.shape == (len(t),)
         assert len(p) == len(v) and t.min() >= 0 and t.max() < len(v)
         cross = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
         area = 0.5 * np.linalg.norm(cross, axis=1).sum()
         assert area == pytest.approx(surface.total_area(), rel=1e-9)
         _, force, centre = band_profile(v, p, t, [0, 0, 1], [0, 1, 0], [0.0])
-        results.append((force, centre))
+        _, carried_force, _ = band_profile(v, p, t, [0, 0, 1], [0, 1, 0], [0.0], None, carried)
+        results.append((force, centre, carried_force))
         if surface is poly:
             mesh = surface.poly_mesh_W()
             fans = sum(mesh.element(i).num_vertices() - 2 for i in range(mesh.num_elements()))
             assert len(t) == fans  # each polygon a fan of n − 2 triangles
-    (f_tri, c_tri), (f_poly, c_poly) = results
+    (f_tri, c_tri, fc_tri), (f_poly, c_poly, fc_poly) = results
     assert f_tri == pytest.approx(f_poly, rel=1e-6) and f_tri > 0.5
+    # the faces left out only take force away (each representation its own faces)
+    assert 0.5 < fc_tri <= f_tri and 0.5 < fc_poly <= f_poly
     np.testing.assert_allclose(c_tri, c_poly, atol=1e-9)

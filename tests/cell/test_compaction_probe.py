@@ -56,8 +56,10 @@ def _expected(results, keep, bins=12, band_width=0.010):
     offsets = np.cumsum([0] + [len(m[0]) for m in meshes[:-1]])
     t = np.vstack([m[2] + o for m, o in zip(meshes, offsets, strict=True)])
     p = np.concatenate([m[1] for m in meshes])
+    carried = np.concatenate([m[3] for m in meshes])
     lateral = R_WT[:, 1]
-    return band_profile(v, p, t, NORMAL, lateral, sample_offsets(band_width, bins), P_WC)
+    offsets = sample_offsets(band_width, bins)
+    return band_profile(v, p, t, NORMAL, lateral, offsets, P_WC, carried)
 
 
 def test_one_contact_gives_its_surfaces_band_profile():

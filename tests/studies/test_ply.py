@@ -63,7 +63,9 @@ def test_a_short_ply_is_laid_and_judged(ply):
         assert row["compacted_length_pct"] >= 95.0
         assert row["pressure_cv_median"] < 0.05
         assert 5e4 < row["pressure_mean_pa"] < 2e5
-        assert row["elastic_force_error_pct"] < 1.5
+        # the pressure over the faces that carry force against ContactResults' force
+        # (median along the course; measured 0.13-0.14 %, the issue's bar 1 %)
+        assert row["elastic_force_error_pct"] < 0.5
         assert row["fibre_angle_max_deg"] < 5.0
         # the planned motion: the roller's least is the descent's end, 5 mm above the
         # course's start (the touch-down stand-off); the arm and head stay farther
