@@ -36,7 +36,7 @@ def grid(size=(0.08, 0.05), n=(33, 21), height=lambda x, y: 0.004 * np.cos(x / 0
 @pytest.fixture(scope="module")
 def skins(tmp_path_factory):
     d = tmp_path_factory.mktemp("skins")
-    vertices, faces = grid()
+    vertices, faces = grid(n=(17, 11))  # 5 mm triangles: fewer to collide with each step
     up = write_binary_stl(d / "up.stl", vertices, faces)
     down = write_binary_stl(d / "down.stl", vertices, faces[:, ::-1])  # normals away
     return up, down
