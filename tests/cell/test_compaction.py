@@ -3,8 +3,10 @@ field, and the roller pressed on a flat plate at rest."""
 
 import numpy as np
 import pytest
+from pydrake.geometry import GeometryId
 
 from afp_drake.cell.compaction import (
+    CompactionProbe,
     band_profile,
     carries_force,
     sample_offsets,
@@ -31,14 +33,19 @@ def test_profile_of_a_known_linear_field():
 
 
 @pytest.fixture(scope="module")
-def pressed(tmp_path_factory):
+def press(tmp_path_factory):
     plate = make_plate(tmp_path_factory.mktemp("plate") / "plate.stl")
     rig = build_slider_press(plate, press_force=10.0)
     rig.simulator.AdvanceTo(2.0)
     pc = rig.plant.GetMyContextFromRoot(rig.simulator.get_context())
     results = rig.plant.get_contact_results_output_port().Eval(pc)
     assert results.num_hydroelastic_contacts() == 1
-    return results.hydroelastic_contact_info(0)
+    return rig.plant, results
+
+
+@pytest.fixture(scope="module")
+def pressed(press):
+    return press[1].hydroelastic_contact_info(0)
 
 
 def test_pressure_integrates_to_the_contact_force_at_rest(pressed):
@@ -65,6 +72,29 @@ def test_pressure_integrates_to_the_contact_force_at_rest(pressed):
     assert profile.std() / profile.mean() < 0.05
     assert profile == pytest.approx(profile[::-1], rel=0.05)  # symmetric about the centre
     assert abs(centre[0]) < 1e-3 and abs(centre[1]) < 1e-3
+
+
+def test_the_probe_gives_the_force_of_the_faces_that_carry_it(press):
+    plant, results = press
+    surface = results.hydroelastic_contact_info(0).contact_surface()
+    probe = CompactionProbe(plant, [surface.id_M()], [surface.id_N()], 0.010, 20)
+    context = probe.CreateDefaultContext()
+    probe.GetInputPort("contact_results").FixValue(context, results)
+    for name, value in (("normal_W", [0, 0, 1]), ("R_WT", np.eye(3).ravel()), ("p_WC", [0, 0, 0])):
+        probe.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
+    out = probe.GetOutputPort("profile").Eval(context)
+    contact = abs(results.hydroelastic_contact_info(0).F_Ac_W().translational()[2])
+    assert out[20] == pytest.approx(contact, rel=1e-3) and out[-1] == 1.0
+    _, every_face, _ = band_profile(*surface_triangles(surface)[:3], [0, 0, 1], [0, 1, 0], [0.0])
+    assert every_face > 1.01 * out[20]
+    # by default a 10 mm band in 20 bins; a roller that is not in the contact: nothing
+    np.testing.assert_array_equal(CompactionProbe(plant)._offsets, sample_offsets(0.010, 20))
+    other = CompactionProbe(plant, [GeometryId.get_new_id()], [surface.id_N()], 0.010, 20)
+    context = other.CreateDefaultContext()
+    other.GetInputPort("contact_results").FixValue(context, results)
+    for name, value in (("normal_W", [0, 0, 1]), ("R_WT", np.eye(3).ravel()), ("p_WC", [0, 0, 0])):
+        other.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
+    assert not np.asarray(other.GetOutputPort("profile").Eval(context)).any()
 
 
 def test_the_band_is_centred_on_the_roller_mid_plane_not_the_pressure_centroid():

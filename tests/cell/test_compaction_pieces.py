@@ -19,7 +19,15 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from afp_drake.cell.compaction import band_centre, band_profile, sample_offsets, surface_triangles
+from afp_drake.cell.compaction import (
+    GRADIENT_EPS,
+    _joined,
+    band_centre,
+    band_profile,
+    carries_force,
+    sample_offsets,
+    surface_triangles,
+)
 from afp_drake.cell.config import RollerConfig
 from afp_drake.cell.plant import roller_contact_properties
 
@@ -137,3 +145,84 @@ def test_drakes_surfaces_as_triangles_in_both_representations():
     # the faces left out only take force away (each representation its own faces)
     assert 0.5 < fc_tri <= f_tri and 0.5 < fc_poly <= f_poly
     np.testing.assert_allclose(c_tri, c_poly, atol=1e-9)
+
+
+class _FakeSurface:
+    """A contact surface's faces as Drake's discrete solver reads them: area, normal (out
+    of N, into M) and each body's pressure gradient (None: a rigid body)."""
+
+    def __init__(self, faces, grad_M, grad_N):
+        self.faces, self.grad_M, self.grad_N = faces, grad_M, grad_N
+
+    def num_faces(self):
+        return len(self.faces)
+
+    def area(self, f):
+        return self.faces[f][0]
+
+    def face_normal(self, f):
+        return np.asarray(self.faces[f][1], dtype=float)
+
+    def HasGradE_M(self):
+        return self.grad_M is not None
+
+    def HasGradE_N(self):
+        return self.grad_N is not None
+
+    def EvaluateGradE_M_W(self, f):
+        return np.asarray(self.grad_M[f], dtype=float)
+
+    def EvaluateGradE_N_W(self, f):
+        return np.asarray(self.grad_N[f], dtype=float)
+
+
+def test_a_face_carries_force_where_both_gradients_grow_into_their_bodies():
+    up = [0.0, 0.0, 1.0]
+    faces = [(1e-6, up)] * 5 + [(1e-15, up)]
+    # M's field grows along the normal (into M); N's against it (into N)
+    grad_M = [[0, 0, 1e8], [0, 0, 1e8], [1e8, 0, 0], [0, 0, 1e8], [0, 0, -1e8], [0, 0, 1e8]]
+    grad_N = [[0, 0, -1e8], [0, 0, 1e8], [0, 0, -1e8], [0, 5e7, -1e-15], [0, 0, -1e8], [0, 0, -1]]
+    both = carries_force(_FakeSurface(faces, grad_M, grad_N))
+    # N's gradient along the normal, M's across it, N's too small, M's the wrong way, and
+    # a face too small
+    assert both.tolist() == [True, False, False, False, False, False]
+    rigid_N = carries_force(_FakeSurface(faces, grad_M, None))
+    assert rigid_N.tolist() == [True, True, False, True, False, False]
+    rigid_M = carries_force(_FakeSurface(faces, None, grad_N))
+    assert rigid_M.tolist() == [True, False, True, False, True, False]
+    # the threshold is Drake's: a gradient of 1e-14 Pa/m along the normal is enough
+    edge_M = _FakeSurface([(1e-6, up)] * 2, [[0, 0, GRADIENT_EPS], [0, 0, 0.5e-14]], None)
+    assert carries_force(edge_M).tolist() == [True, False]
+    edge_N = _FakeSurface([(1e-6, up)] * 2, None, [[0, 0, -GRADIENT_EPS], [0, 0, -0.5e-14]])
+    assert carries_force(edge_N).tolist() == [True, False]
+
+
+def test_the_profile_along_a_lateral_turned_in_the_plane():
+    # the rectangle's linear field p = 1e5 + 2e6 y read along (1, 1)/√2 through its centre
+    v = np.array([[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]])
+    values = 1e5 + 2e6 * v[:, 1]
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    offsets = sample_offsets(0.010, 20)
+    profile, force, _ = band_profile(v, values, tris, [0, 0, 1], [1, 1, 0], offsets)
+    assert profile == pytest.approx(1e5 + 2e6 * offsets / np.sqrt(2), rel=1e-9)
+    assert force == pytest.approx(1e5 * 0.04 * 0.02, rel=1e-9)
+    _, half, _ = band_profile(v, values, tris, [0, 0, 1], [1, 1, 0], offsets, None, [True, False])
+    assert half == pytest.approx(0.5 * 0.04 * 0.02 * (1e5 - 2e6 * 0.01 / 3), rel=1e-9)
+
+
+def test_surfaces_are_joined_with_their_vertex_numbers_moved_on():
+    meshes = []
+    for n, keep in ((3, True), (5, False), (4, True)):
+        v = np.arange(3 * n, dtype=float).reshape(n, 3) + 100 * len(meshes)
+        t = np.array([[0, 1, 2], [0, n - 1, 1]])
+        meshes.append((v, v[:, 0] * 10, t, np.array([keep, not keep])))
+    v, p, t, carried = _joined(meshes)
+    assert v.shape == (12, 3) and p.shape == (12,)
+    np.testing.assert_array_equal(
+        t, [[0, 1, 2], [0, 2, 1], [3, 4, 5], [3, 7, 4], [8, 9, 10], [8, 11, 9]]
+    )
+    np.testing.assert_array_equal(carried, [True, False, False, True, True, False])
+    for (mv, mp, mt, _), rows in zip(meshes, ([0, 1], [2, 3], [4, 5]), strict=True):
+        np.testing.assert_array_equal(v[t[rows]], mv[mt])  # each triangle its own vertices
+        np.testing.assert_array_equal(p[t[rows]], mp[mt])
+    assert _joined(meshes[:1]) is meshes[0]
