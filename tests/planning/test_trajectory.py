@@ -11,8 +11,17 @@ from pydrake.systems.framework import DiagramBuilder
 from afp_drake.cell.config import CellConfig
 from afp_drake.cell.plant import add_afp_cell
 from afp_drake.errors import AfpInputError
-from afp_drake.planning.reference import CoursePath, CourseSegment, Phase, quintic
-from afp_drake.planning.trajectory import TrajectoryConfig, build_reference, plan_afp_trajectory
+from afp_drake.planning.ik import ToolPoseIk
+from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN, joint_bounds
+from afp_drake.planning.reference import CoursePath, CourseSegment, HoldSegment, Phase, quintic
+from afp_drake.planning.trajectory import (
+    TrajectoryConfig,
+    _describe_unreachable,
+    _knot_times,
+    build_reference,
+    initial_configuration,
+    plan_afp_trajectory,
+)
 
 # Analytic fixture: a cylinder of radius R with its axis along y; courses run around it
 # (chordwise, like the blade's), one tow width apart.
@@ -318,3 +327,111 @@ def test_every_landing_ends_with_a_slow_touch_down():
     assert_allclose(touch.pose(touch.t1).translation(), course.pose(course.t0).translation())
     with pytest.raises(AfpInputError, match="touchdown_standoff"):
         TrajectoryConfig(touchdown_standoff=0.03).validate()
+
+
+# --- the pieces: knots, the description of an unreachable sample, the initial pose -----
+
+
+def test_knots_are_the_fewest_evenly_spaced_within_their_spacing(planned):
+    config = TrajectoryConfig(feed_rate=FEED)
+    short = HoldSegment(t0=1.0, t1=1.04, phase=Phase.HOLD, X=RigidTransform())
+    for seg in [*planned.reference.segments, short]:
+        times = _knot_times(seg, config)
+        assert times[0] == seg.t0 and times[-1] == seg.t1
+        if not isinstance(seg, CourseSegment):
+            # the fewest intervals of at most knot_spacing_free (0.1 s), all equal
+            intervals = max(1, int(np.ceil(seg.duration / config.knot_spacing_free)))
+            assert len(times) == intervals + 1, seg.phase
+            assert_allclose(np.diff(times), seg.duration / intervals, rtol=1e-12)
+            continue
+        gaps = np.diff(times)
+        assert gaps.max() <= config.knot_spacing_course + 1e-12 and gaps.min() > 1e-3
+        r = seg.feed_ramp
+        for lo, hi in ((seg.t0, seg.t0 + r), (seg.t1 - r, seg.t1)):
+            inside = times[(times >= lo - 1e-12) & (times <= hi + 1e-12)]
+            # every 0.1 s at most in a feed ramp (a knot of the course's grid within 1 ms
+            # of one of the ramp's stands for it)
+            n = max(4, int(np.ceil(r / 0.1 - 1e-12)))
+            assert len(inside) >= n + 1 and np.diff(inside).max() <= r / n + 1e-3
+    # a short ramp, the course's grid outside it: at least four intervals, all equal
+    course = CourseSegment(
+        t0=0.0, t1=18.2, phase=Phase.COURSE, path=cylinder_course(0.0), feed_rate=FEED, ramp=0.2
+    )
+    assert course.feed_ramp == pytest.approx(0.2)
+    times = _knot_times(course, dataclasses.replace(config, knot_spacing_course=1.0))
+    assert_allclose(times[:5], np.linspace(0.0, 0.2, 5), rtol=1e-12)
+    assert_allclose(times[-5:], 18.2 - np.linspace(0.2, 0.0, 5), rtol=1e-12)
+    # between them the course's grid: ceil(18.2 / 1.0) equal intervals
+    assert_allclose(times[5:-5], np.linspace(0.0, 18.2, 20)[1:-1], rtol=1e-12)
+
+
+def test_an_unreachable_sample_is_described_word_for_word(cell):
+    ik = ToolPoseIk(cell, JOINT_LIMIT_MARGIN)
+    X_far = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [1.2, 0.1, 0.3])
+    hold = HoldSegment(t0=1.0, t1=2.0, phase=Phase.HOLD, X=X_far)
+    dist = ik.distance_out_of_reach(X_far, Q_SEED_TOOL_DOWN)
+    assert 0.3 < dist < 1.0
+    assert _describe_unreachable(ik, hold, 1.23456, X_far, Q_SEED_TOOL_DOWN) == (
+        "at t = 1.235 s (hold) at [1.2, 0.1, 0.3] m is not reachable: "
+        f"{dist * 1e3:.1f} mm out of reach with the tool along the normal"
+    )
+    # on a course: the course's own point nearest the sample, and how far along it is
+    far = cylinder_course(0.0, th0=0.30, th1=-1.2, n=80)
+    far.name = "T99"
+    seg = CourseSegment(t0=0.0, t1=150.0, phase=Phase.COURSE, path=far, feed_rate=FEED)
+    X = RigidTransform(RotationMatrix.MakeXRotation(np.pi), far.points_W[70] + [0, 0, 1e-4])
+    dist = ik.distance_out_of_reach(X, Q_SEED_TOOL_DOWN)
+    s = float(seg.arc_length(100.0)[0])
+    assert _describe_unreachable(ik, seg, 100.0, X, Q_SEED_TOOL_DOWN) == (
+        f"course T99, point 70 (s = {s:.4f} m along the course) at "
+        f"{np.round(far.points_W[70], 4).tolist()} m is not reachable: "
+        f"{dist * 1e3:.1f} mm out of reach with the tool along the normal"
+    )
+    # within reach (its orientation too), only not within the limits or from this seed
+    q = np.array([0.3, 0.6, 1.4, 0.2, 0.9, -0.4])
+    X_in = ik.fk(q)
+    assert ik.distance_out_of_reach(X_in, q) < 1e-5
+    p = np.round(X_in.translation(), 4).tolist()
+    assert _describe_unreachable(ik, hold, 0.5, X_in, q) == (
+        f"at t = 0.500 s (hold) at {p} m is not reachable: reachable only outside the "
+        "joint limits (margin included) or on another branch"
+    )
+
+
+def test_the_initial_configuration_holds_its_tolerances_and_margin(cell):
+    ik = ToolPoseIk(cell, 0.0)
+    q_true = np.array([0.3, 0.6, 1.4, 0.2, 0.9, -0.4])
+    X = ik.fk(q_true)
+    # a seed far off: the least-change solution sits on the tolerances' boundary
+    seed = q_true + np.array([0.3, -0.3, 0.3, -0.3, 0.3, -0.3])
+    q = initial_configuration(cell, X, seed, JOINT_LIMIT_MARGIN)
+    X_q = ik.fk(q)
+    # (the solver meets a bound to within its own feasibility tolerance: 1.003e-7 m seen)
+    assert np.abs(X_q.translation() - X.translation()).max() <= 1.05e-7
+    # Drake's orientation constraint bounds the rotation's trace, 3 − tr = 2 (1 − cos θ),
+    # which the solver meets to its feasibility tolerance: 1e-6 rad asked, 2.3e-5 rad seen
+    angle = (X_q.rotation().inverse() @ X.rotation()).ToAngleAxis().angle()
+    assert angle <= 1e-4
+    # joint 3 0.1 rad inside its limit: a 0.2 rad margin does not take that solution
+    lower, upper = joint_bounds(cell.plant, 0.0)
+    q_edge = q_true.copy()
+    q_edge[2] = upper[2] - 0.1
+    X_edge = ik.fk(q_edge)
+    assert np.allclose(initial_configuration(cell, X_edge, q_edge, JOINT_LIMIT_MARGIN), q_edge)
+    try:
+        q = initial_configuration(cell, X_edge, q_edge, 0.2)
+    except AfpInputError:
+        pass
+    else:
+        assert np.all(q >= lower + 0.2 - 1e-9) and np.all(q <= upper - 0.2 + 1e-9)
+
+
+def test_an_unreachable_initial_pose_is_said_to_the_tenth_of_a_millimetre(cell):
+    X_far = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [1.50004, 0.0, 0.3])
+    dist = ToolPoseIk(cell, JOINT_LIMIT_MARGIN).distance_out_of_reach(X_far, Q_SEED_TOOL_DOWN)
+    with pytest.raises(AfpInputError) as e:
+        initial_configuration(cell, X_far, Q_SEED_TOOL_DOWN, JOINT_LIMIT_MARGIN)
+    assert str(e.value) == (
+        "initial tool pose at [1.5, 0.0, 0.3] m is not reachable "
+        f"({dist * 1e3:.1f} mm out of reach with that orientation)"
+    )
