@@ -435,3 +435,39 @@ def test_an_unreachable_initial_pose_is_said_to_the_tenth_of_a_millimetre(cell):
         "initial tool pose at [1.5, 0.0, 0.3] m is not reachable "
         f"({dist * 1e3:.1f} mm out of reach with that orientation)"
     )
+
+
+def test_the_knots_are_refined_until_fk_follows_at_every_midpoint(cell, planned):
+    config = TrajectoryConfig(feed_rate=FEED)
+    T = planned.knot_times
+    assert np.all(np.diff(T) > 0)
+    # every knot of every segment's grid is a knot of q_d (a shared end once)
+    grid = np.concatenate([_knot_times(s, config) for s in planned.reference.segments])
+    assert np.abs(grid[:, None] - T[None, :]).min(axis=1).max() <= 1e-12
+    rounds = planned.stats["refinements"]
+    assert 1 <= rounds < config.max_refinements
+    assert planned.stats["knots"] == len(T) > len(np.unique(grid))
+    # refined to the end: FK of q_d follows the reference within fk_tolerance at every
+    # midpoint of the final knots
+    ik = ToolPoseIk(cell, 0.0)
+
+    def worst_midpoint(traj):
+        mids = 0.5 * (traj.knot_times[:-1] + traj.knot_times[1:])
+        return max(
+            np.linalg.norm(
+                ik.fk(traj.q_d.value(t).ravel()).translation()
+                - traj.reference.pose(float(t)).translation()
+            )
+            for t in mids
+        )
+
+    assert worst_midpoint(planned) <= config.fk_tolerance
+    # the count is the rounds it took: as many allowed give the same knots, one fewer not
+    X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
+    paths = [cylinder_course(0.0), cylinder_course(0.010)]
+    for allowed, same in ((rounds, True), (rounds - 1, False)):
+        c = dataclasses.replace(config, max_refinements=allowed)
+        again = plan_afp_trajectory(cell, paths, X_WC0, c)
+        assert np.array_equal(again.knot_times, T) == same, allowed
+        assert again.stats["refinements"] == allowed
+    assert worst_midpoint(again) > config.fk_tolerance  # one round short: it strays
