@@ -13,7 +13,14 @@ from afp_drake.cell.plant import add_afp_cell
 from afp_drake.errors import AfpInputError
 from afp_drake.planning.ik import ToolPoseIk
 from afp_drake.planning.kinematics import JOINT_LIMIT_MARGIN, Q_SEED_TOOL_DOWN, joint_bounds
-from afp_drake.planning.reference import CoursePath, CourseSegment, HoldSegment, Phase, quintic
+from afp_drake.planning.reference import (
+    CoursePath,
+    CourseSegment,
+    HoldSegment,
+    Phase,
+    quintic,
+    tool_rotation,
+)
 from afp_drake.planning.trajectory import (
     TrajectoryConfig,
     _describe_unreachable,
@@ -471,3 +478,30 @@ def test_the_knots_are_refined_until_fk_follows_at_every_midpoint(cell, planned)
         assert np.array_equal(again.knot_times, T) == same, allowed
         assert again.stats["refinements"] == allowed
     assert worst_midpoint(again) > config.fk_tolerance  # one round short: it strays
+
+
+def test_the_plan_says_where_it_started_and_what_it_took(cell, planned):
+    X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
+    q0 = initial_configuration(cell, X_WC0, Q_SEED_TOOL_DOWN, JOINT_LIMIT_MARGIN)
+    assert planned.q_start.dtype == float and np.array_equal(planned.q_start, q0)
+    # one IK solve a knot, none refused; the planning's own wall time
+    assert planned.stats["ik_solves"] == planned.stats["knots"] == len(planned.knot_times)
+    assert 0.0 < planned.stats["wall_time_s"] < 120.0
+
+
+def test_a_first_course_point_out_of_reach_is_named_with_its_distance(cell):
+    far = cylinder_course(0.0, th0=-1.5, th1=-1.2, n=20)  # starts beyond the arm's reach
+    far.name = "T98"
+    p0, n0, t0 = far.at(0.0)
+    ik = ToolPoseIk(cell, JOINT_LIMIT_MARGIN)
+    dist = min(
+        ik.distance_out_of_reach(RigidTransform(tool_rotation(n0, t0, f), p0), Q_SEED_TOOL_DOWN)
+        for f in (False, True)
+    )
+    assert dist > 1e-3
+    with pytest.raises(AfpInputError) as e:
+        plan_afp_trajectory(cell, [far], None, TrajectoryConfig())
+    assert str(e.value) == (
+        f"course T98, point 0 at {np.round(p0, 4).tolist()} m is not reachable with the tool "
+        f"along the normal ({dist * 1e3:.1f} mm out of reach)"
+    )
