@@ -6,6 +6,7 @@ triangles' area and force."""
 
 import numpy as np
 import pytest
+from matplotlib.tri import LinearTriInterpolator, Triangulation
 from pydrake.geometry import (
     AddRigidHydroelasticProperties,
     Box,
@@ -226,3 +227,16 @@ def test_surfaces_are_joined_with_their_vertex_numbers_moved_on():
         np.testing.assert_array_equal(v[t[rows]], mv[mt])  # each triangle its own vertices
         np.testing.assert_array_equal(p[t[rows]], mp[mt])
     assert _joined(meshes[:1]) is meshes[0]
+
+
+def test_the_profile_of_a_field_linear_only_on_each_triangle():
+    # a tent: three corners at 1e5 Pa, the fourth at 3e5; each sample point interpolated in
+    # the triangle it lies in (matplotlib's linear interpolator on the same triangles)
+    v = np.array([[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]])
+    values = np.array([1e5, 1e5, 1e5, 3e5])
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    offsets = sample_offsets(0.016, 16)
+    profile, _, _ = band_profile(v, values, tris, [0, 0, 1], [0, 1, 0], offsets)
+    expected = LinearTriInterpolator(Triangulation(v[:, 0], v[:, 1], tris), values)
+    assert profile == pytest.approx(np.asarray(expected(np.zeros_like(offsets), offsets)), rel=1e-9)
+    assert profile[0] == pytest.approx(1e5) and profile[-1] > 1.5e5  # the two halves differ
