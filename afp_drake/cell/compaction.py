@@ -192,10 +192,11 @@ def surface_triangles(surface):
 def carries_force(surface) -> np.ndarray:
     """Which faces of a ContactSurface Drake's discrete solver applies a force on (F, bool):
     an area above 1e-14 m² and a pressure gradient into each compliant body along the
-    face's normal above 1e-14 Pa/m. On a face where the gradient lies in the surface (a
-    tetrahedron of the roller whose field does not grow into it) the solver has no
-    stiffness and leaves the face out, so its pressure carries no force (Drake's
-    DiscreteUpdateManager, AppendDiscreteContactPairsForHydroelasticContact)."""
+    face's normal of at least GRADIENT_EPS (a rigid body's counts as infinite). On a face
+    where the gradient lies in the surface (a tetrahedron of the roller whose field does
+    not grow into it) the solver has no stiffness and leaves the face out, so its pressure
+    carries no force (the same tests as the solver's, which builds its contact pairs face
+    by face)."""
     faces = range(surface.num_faces())
     area, normal = surface.area, surface.face_normal
     out = np.fromiter((area(f) > 1e-14 for f in faces), dtype=bool, count=len(faces))
