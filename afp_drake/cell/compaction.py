@@ -198,15 +198,14 @@ def carries_force(surface) -> np.ndarray:
     carries no force (the same tests as the solver's, which builds its contact pairs face
     by face)."""
     faces = range(surface.num_faces())
-    area, normal = surface.area, surface.face_normal
-    out = np.fromiter((area(f) > 1e-14 for f in faces), dtype=bool, count=len(faces))
+    out = np.fromiter((surface.area(f) > 1e-14 for f in faces), dtype=bool, count=len(faces))
+    n = np.array([surface.face_normal(f) for f in faces]).reshape(-1, 3)
     for has, grad, sign in (
         (surface.HasGradE_M(), surface.EvaluateGradE_M_W, 1.0),
         (surface.HasGradE_N(), surface.EvaluateGradE_N_W, -1.0),
     ):
         if has:  # a rigid body's gradient is infinite
             g = np.array([grad(f) for f in faces]).reshape(-1, 3)
-            n = np.array([normal(f) for f in faces]).reshape(-1, 3)
             out &= sign * np.einsum("ij,ij->i", g, n) >= GRADIENT_EPS
     return out
 

@@ -74,15 +74,19 @@ def test_pressure_integrates_to_the_contact_force_at_rest(pressed):
     assert abs(centre[0]) < 1e-3 and abs(centre[1]) < 1e-3
 
 
-def test_the_probe_gives_the_force_of_the_faces_that_carry_it(press):
-    plant, results = press
-    surface = results.hydroelastic_contact_info(0).contact_surface()
-    probe = CompactionProbe(plant, [surface.id_M()], [surface.id_N()], 0.010, 20)
+def _profile(probe, results):
+    """The probe's output on `results`, the band along y across a part facing +z."""
     context = probe.CreateDefaultContext()
     probe.GetInputPort("contact_results").FixValue(context, results)
     for name, value in (("normal_W", [0, 0, 1]), ("R_WT", np.eye(3).ravel()), ("p_WC", [0, 0, 0])):
         probe.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
-    out = probe.GetOutputPort("profile").Eval(context)
+    return np.asarray(probe.GetOutputPort("profile").Eval(context))
+
+
+def test_the_probe_gives_the_force_of_the_faces_that_carry_it(press):
+    plant, results = press
+    surface = results.hydroelastic_contact_info(0).contact_surface()
+    out = _profile(CompactionProbe(plant, [surface.id_M()], [surface.id_N()], 0.010, 20), results)
     contact = abs(results.hydroelastic_contact_info(0).F_Ac_W().translational()[2])
     assert out[20] == pytest.approx(contact, rel=1e-3) and out[-1] == 1.0
     _, every_face, _ = band_profile(*surface_triangles(surface)[:3], [0, 0, 1], [0, 1, 0], [0.0])
@@ -90,11 +94,7 @@ def test_the_probe_gives_the_force_of_the_faces_that_carry_it(press):
     # by default a 10 mm band in 20 bins; a roller that is not in the contact: nothing
     np.testing.assert_array_equal(CompactionProbe(plant)._offsets, sample_offsets(0.010, 20))
     other = CompactionProbe(plant, [GeometryId.get_new_id()], [surface.id_N()], 0.010, 20)
-    context = other.CreateDefaultContext()
-    other.GetInputPort("contact_results").FixValue(context, results)
-    for name, value in (("normal_W", [0, 0, 1]), ("R_WT", np.eye(3).ravel()), ("p_WC", [0, 0, 0])):
-        other.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
-    assert not np.asarray(other.GetOutputPort("profile").Eval(context)).any()
+    assert not _profile(other, results).any()
 
 
 def test_the_band_is_centred_on_the_roller_mid_plane_not_the_pressure_centroid():

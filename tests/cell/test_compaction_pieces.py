@@ -198,11 +198,18 @@ def test_a_face_carries_force_where_both_gradients_grow_into_their_bodies():
     assert carries_force(edge_N).tolist() == [True, False]
 
 
+#: A 40 × 20 mm rectangle in z = 0 as two triangles (the lower-right, the upper-left half).
+RECTANGLE = np.array(
+    [[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]]
+)
+RECTANGLE_TRIANGLES = np.array([[0, 1, 2], [0, 2, 3]])
+
+
 def test_the_profile_along_a_lateral_turned_in_the_plane():
     # the rectangle's linear field p = 1e5 + 2e6 y read along (1, 1)/√2 through its centre
-    v = np.array([[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]])
+    v = RECTANGLE
     values = 1e5 + 2e6 * v[:, 1]
-    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    tris = RECTANGLE_TRIANGLES
     offsets = sample_offsets(0.010, 20)
     profile, force, _ = band_profile(v, values, tris, [0, 0, 1], [1, 1, 0], offsets)
     assert profile == pytest.approx(1e5 + 2e6 * offsets / np.sqrt(2), rel=1e-9)
@@ -232,9 +239,9 @@ def test_surfaces_are_joined_with_their_vertex_numbers_moved_on():
 def test_the_profile_of_a_field_linear_only_on_each_triangle():
     # a tent: three corners at 1e5 Pa, the fourth at 3e5; each sample point interpolated in
     # the triangle it lies in (matplotlib's linear interpolator on the same triangles)
-    v = np.array([[-0.02, -0.01, 0.0], [0.02, -0.01, 0.0], [0.02, 0.01, 0.0], [-0.02, 0.01, 0.0]])
+    v = RECTANGLE
     values = np.array([1e5, 1e5, 1e5, 3e5])
-    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    tris = RECTANGLE_TRIANGLES
     offsets = sample_offsets(0.016, 16)
     profile, _, _ = band_profile(v, values, tris, [0, 0, 1], [0, 1, 0], offsets)
     expected = LinearTriInterpolator(Triangulation(v[:, 0], v[:, 1], tris), values)

@@ -54,13 +54,21 @@ def cell():
     return add_afp_cell(DiagramBuilder(), CellConfig())
 
 
+#: Where the `planned` fixture's approach starts.
+X_WC0_PLANNED = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
+
+
+def _two_courses():
+    return [cylinder_course(0.0), cylinder_course(0.010)]
+
+
 @pytest.fixture  # function scope: a module fixture maps `make mutate`'s mutants to the
 # first test that asks for it only
 def planned(cell):
     """Two courses with approach, transfer and retract."""
-    X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
-    paths = [cylinder_course(0.0), cylinder_course(0.010)]
-    return plan_afp_trajectory(cell, paths, X_WC0, TrajectoryConfig(feed_rate=FEED))
+    return plan_afp_trajectory(
+        cell, _two_courses(), X_WC0_PLANNED, TrajectoryConfig(feed_rate=FEED)
+    )
 
 
 def _fk(cell, context, q):
@@ -470,19 +478,16 @@ def test_the_knots_are_refined_until_fk_follows_at_every_midpoint(cell, planned)
 
     assert worst_midpoint(planned) <= config.fk_tolerance
     # the count is the rounds it took: as many allowed give the same knots, one fewer not
-    X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
-    paths = [cylinder_course(0.0), cylinder_course(0.010)]
     for allowed, same in ((rounds, True), (rounds - 1, False)):
         c = dataclasses.replace(config, max_refinements=allowed)
-        again = plan_afp_trajectory(cell, paths, X_WC0, c)
+        again = plan_afp_trajectory(cell, _two_courses(), X_WC0_PLANNED, c)
         assert np.array_equal(again.knot_times, T) == same, allowed
         assert again.stats["refinements"] == allowed
     assert worst_midpoint(again) > config.fk_tolerance  # one round short: it strays
 
 
 def test_the_plan_says_where_it_started_and_what_it_took(cell, planned):
-    X_WC0 = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.40, 0.10, 0.35])
-    q0 = initial_configuration(cell, X_WC0, Q_SEED_TOOL_DOWN, JOINT_LIMIT_MARGIN)
+    q0 = initial_configuration(cell, X_WC0_PLANNED, Q_SEED_TOOL_DOWN, JOINT_LIMIT_MARGIN)
     assert planned.q_start.dtype == float and np.array_equal(planned.q_start, q0)
     # one IK solve a knot, none refused; the planning's own wall time
     assert planned.stats["ik_solves"] == planned.stats["knots"] == len(planned.knot_times)
